@@ -1,0 +1,13 @@
+# Overlay for CI and the test suite: tiny synthetic data, tiny models, seconds per stage.
+source: synthetic
+synthetic:
+  clips_per_style: 4
+  styles: [neutral, tired, zombie]
+  actions: [walk, run]
+  seconds: 3.0
+windows:
+  length: 60
+  stride: 30
+split:
+  val: 0.2
+  test: 0.25

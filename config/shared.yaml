@@ -1,0 +1,17 @@
+# Overlay: run the pipeline on the real files in ../shared/mocap (CMU, Xia, m21 and Bandai folders),
+# labels from its MANIFEST.tsv. `snakemake -j2 --configfile config/shared.yaml results/eval`.
+# 97 % of these files are Bandai Namco Research data under CC BY-NC 4.0 (non-commercial use only).
+source: bvh_dir
+data_dir: data/shared
+results_dir: results
+bvh_dir:
+  root: ../shared/mocap
+  labels: ../shared/mocap/MANIFEST.tsv
+  skeleton_aliases:
+    "cmu_mb2010_31j(xia_retarget)": cmu_mb2010_31j
+    m21_cmu21j: cmu_m21
+# styles with enough real clips for a train/val/test split (zombie has one clip here: see README)
+styles: [neutral, tired, old, active, feminine, masculine, youthful]
+windows:
+  length: 120           # most real runs here last 2-4 s: 2-s windows keep them
+  stride: 60

@@ -1,0 +1,196 @@
+"""The ``reslgan`` command line: check single files from outside the workflow, and stylize BVH.
+
+Every subcommand prints ``error: FILE:LINE: what was wrong`` (line where it applies) on stderr and
+exits 2 on bad input, never a traceback. Heavy modules (torch) are imported only by the
+subcommands that need them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+EXIT_BAD_INPUT = 2
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from reslgan import bvh, retarget
+
+    motion = bvh.read(args.file)
+    try:
+        family = retarget.detect_family(motion.skeleton)
+    except retarget.RetargetError:
+        family = "unknown (pass a joint map with --skeleton)"
+    n_channels = sum(len(c) for c in motion.channels)
+    print(f"file:     {args.file}")
+    print(f"joints:   {motion.n_joints} ({n_channels} channels, {len(motion.skeleton.end_sites)} end sites)")
+    print(f"frames:   {motion.n_frames}")
+    print(f"fps:      {motion.fps:g} ({motion.n_frames / motion.fps:.2f} s)")
+    print(f"skeleton: {family}")
+    print("names:    " + ", ".join(motion.skeleton.names))
+    return 0
+
+
+def _cmd_features(args: argparse.Namespace) -> int:
+    from reslgan import bvh, features, retarget
+    from reslgan.atomic import atomic_output
+    from reslgan.skeleton import CANONICAL
+
+    motion = retarget.drop_tpose_frame(bvh.read(args.file))
+    result = retarget.retarget(motion, skeleton=args.skeleton, fps=args.fps)
+    positions = result.positions
+    with atomic_output(args.output) as tmp, open(tmp, "wb") as fh:
+        np.savez(
+            fh,
+            features=features.encode(positions, args.fps).astype(np.float32),
+            positions=positions.astype(np.float32),
+            contacts=features.foot_contacts(positions, args.fps),
+            start=features.root_start(positions, args.fps),
+            joint_names=np.array(CANONICAL.names),
+            parents=CANONICAL.parents,
+            offsets=CANONICAL.offsets,
+            fps=np.float64(args.fps),
+            family=np.array(result.family),
+        )
+    print(f"{args.output}: {len(positions)} frames at {args.fps:g} fps, skeleton {result.family}")
+    return 0
+
+
+def _cmd_reconstruct(args: argparse.Namespace) -> int:
+    from reslgan import bvh, features, kinematics
+
+    path = Path(args.input)
+    try:
+        data = np.load(path, allow_pickle=False)
+        feats, fps = data["features"].astype(np.float64), float(data["fps"])
+        start = data["start"] if "start" in data else None
+    except (OSError, ValueError, KeyError) as exc:
+        raise ValueError(f"{path}: not a features file written by 'reslgan features' ({exc})") from None
+    if feats.ndim != 2 or feats.shape[1] != 66:
+        raise ValueError(f"{path}: features must be (T, 66), got {feats.shape}")
+    positions = features.decode(feats, fps, start)
+    bvh.write(kinematics.positions_to_motion(positions, fps, source=str(path)), args.output)
+    print(f"{args.output}: {len(positions)} frames at {fps:g} fps on the canonical 21-joint skeleton")
+    return 0
+
+
+def _cmd_download(args: argparse.Namespace) -> int:
+    from reslgan import download
+
+    rows = download.download_trials(
+        args.trials, args.source, Path(args.out), Path(args.lock), on_bad_input=args.on_bad_input
+    )
+    for row in rows:
+        print(f"{row['trial']}\t{row['status']}\t{row.get('path', '')}")
+    return 0 if all(r["status"] != "rejected" for r in rows) else EXIT_BAD_INPUT
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from reslgan import synthetic
+
+    spec = {"clips_per_style": args.clips_per_style, "styles": args.styles, "actions": args.actions,
+            "seconds": args.seconds}  # fmt: skip
+    rows = synthetic.write_dataset(Path(args.out), spec, seed=args.seed)
+    print(f"{args.out}: {len(rows)} synthetic clips, labels in {Path(args.out) / 'labels.tsv'}")
+    return 0
+
+
+def _cmd_stylize(args: argparse.Namespace) -> int:
+    from reslgan import stylize
+
+    if args.list_styles:
+        for style in stylize.list_styles(args.model):
+            print(style)
+        return 0
+    if not args.input or not args.output or not args.style:
+        raise ValueError("stylize needs --style STYLE, an input BVH and -o OUT.bvh (or --list-styles)")
+    report = stylize.stylize_file(
+        args.model, args.style, args.input, args.output, skeleton=args.skeleton, fix_feet=args.fix_feet,
+        preview=args.preview,
+    )  # fmt: skip
+    print(report.summary() if hasattr(report, "summary") else report)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="reslgan",
+        description="Res-LGAN motion style transfer: inspect, convert and stylize BVH files. "
+        "The full pipeline (download → shards → training → evaluation) runs with snakemake; see README.md.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("inspect", help="print joints, frames, fps and skeleton family of a BVH file",
+                       description="Parse a BVH file and print its joints, frames, fps and detected skeleton family.")
+    p.add_argument("file", help="BVH file")
+    p.set_defaults(func=_cmd_inspect)
+
+    p = sub.add_parser("features", help="BVH → 66-value features, canonical positions and contacts (.npz)",
+                       description="Retarget a BVH file onto the canonical 21-joint skeleton and write features "
+                       "(T,66), positions (T,21,3) in metres, foot contacts (T,4) and the skeleton to an .npz file.")
+    p.add_argument("file", help="BVH file")
+    p.add_argument("-o", "--output", required=True, help="output .npz")
+    p.add_argument("--skeleton", default="auto", help="auto (detect), a family name, or a joint-map YAML file")
+    p.add_argument("--fps", type=float, default=60.0, help="output frame rate (default 60)")
+    p.set_defaults(func=_cmd_features)
+
+    p = sub.add_parser("reconstruct", help="features .npz → BVH on the canonical skeleton",
+                       description="Integrate the root velocities of a features file back to world positions, "
+                       "solve IK onto the canonical skeleton and write a BVH file.")
+    p.add_argument("input", help=".npz written by 'reslgan features'")
+    p.add_argument("-o", "--output", required=True, help="output .bvh")
+    p.set_defaults(func=_cmd_reconstruct)
+
+    p = sub.add_parser("download", help="download CMU BVH trials (resumable, checksummed, locked)",
+                       description="Download CMU trials from a URL template or a local mirror folder.")
+    p.add_argument("trials", nargs="+", help="trial ids such as 07_01 137_16")
+    p.add_argument("--source", required=True, help="URL template with {subject} and {trial}, or a mirror folder")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--lock", required=True, help="lock file (sha256 and size per trial)")
+    p.add_argument("--on-bad-input", choices=("skip", "fail"), default="fail")
+    p.set_defaults(func=_cmd_download)
+
+    p = sub.add_parser("synth", help="write procedural neutral/tired/zombie walks and runs as CMU-skeleton BVH",
+                       description="Write deterministic synthetic BVH clips and a labels.tsv.")
+    p.add_argument("out", help="output folder")
+    p.add_argument("--clips-per-style", type=int, default=4)
+    p.add_argument("--styles", nargs="+", default=["neutral", "tired", "zombie"])
+    p.add_argument("--actions", nargs="+", default=["walk", "run"])
+    p.add_argument("--seconds", type=float, default=6.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_synth)
+
+    p = sub.add_parser("stylize", help="stylize a neutral BVH into a target style",
+                       description="Run a trained Res-LGAN model on any BVH the data stages accept and write the "
+                       "stylized motion as BVH on the canonical skeleton.")
+    p.add_argument("input", nargs="?", help="input BVH")
+    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.pt)")
+    p.add_argument("--style", help="target style (see --list-styles)")
+    p.add_argument("-o", "--output", help="output BVH")
+    p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
+    p.add_argument("--preview", help="write a side-by-side GIF (input | output)")
+    p.add_argument("--fix-feet", action="store_true", help="lock feet during the input's contacts")
+    p.add_argument("--list-styles", action="store_true", help="print the styles the model knows and exit")
+    p.set_defaults(func=_cmd_stylize)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``reslgan`` console script; returns the exit status."""
+    from reslgan.download import DownloadError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ValueError, OSError, DownloadError) as exc:
+        print(f"error: {_message(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename:
+        return f"{exc.filename}: {exc.strerror}"
+    return " ".join(str(exc).split())

@@ -1,0 +1,69 @@
+"""The three source kinds, each producing the same catalogue (see reslgan.dataset).
+
+- ``cmu``: download the configured CMU trials (URL template or local mirror), capture rates from the
+  CMU index (trials captured at 60 fps although the BVH says 120), labels from the config.
+- ``bvh_dir``: any local folder plus a labels table (TSV/CSV: path, action, style, subject, skeleton).
+- ``synthetic``: procedural clips on the CMU 31-joint skeleton, written as BVH first so the rest of the
+  pipeline runs exactly as on real data.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from reslgan import cmu_index, download
+from reslgan.dataset import CATALOG_FIELDS, REJECT_FIELDS, catalog_from_table, write_table
+
+
+def cmu_catalog(
+    cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path, lock_path: Path, on_bad_input: str = "skip"
+) -> int:
+    """Download ``cfg['trials']`` (dicts with trial, action, style) and write the catalogue; returns its size."""
+    trials = {str(t["trial"]): t for t in cfg["trials"]}
+    index = cmu_index.load_cmu_index(cfg["index_csv"]) if cfg.get("index_csv") else None
+    results = download.download_trials(
+        list(trials), cfg["source"], Path(raw_dir), Path(lock_path), on_bad_input=on_bad_input,
+        timeout=float(cfg.get("timeout_s", 30)), retries=int(cfg.get("retries", 4)),
+    )  # fmt: skip
+    rows, rejects = [], []
+    for result in results:
+        spec = trials.get(result["trial"]) or trials[_find(trials, result["trial"])]
+        if result["status"] == "rejected":
+            rejects.append({"file": result["url"] or result["trial"], "stage": "download", "reason": result["reason"]})
+            continue
+        rows.append(
+            {"clip": f"cmu__{result['trial']}", "path": str(Path(result["path"]).resolve()),
+             "action": spec["action"], "style": spec["style"],
+             "subject": f"cmu{cmu_index.parse_trial_id(result['trial'])[0]:02d}",
+             "skeleton": spec.get("skeleton", "auto"), "fps": f"{cmu_index.capture_fps(result['trial'], index):g}"}
+        )  # fmt: skip
+    write_table(catalog_path, rows, CATALOG_FIELDS)
+    write_table(rejects_path, rejects, REJECT_FIELDS)
+    return len(rows)
+
+
+def dir_catalog(cfg: dict, catalog_path: Path, rejects_path: Path, styles: list[str] | None = None) -> int:
+    """Catalogue a ``bvh_dir`` source from its labels table; returns the catalogue size."""
+    rows, kept_out = catalog_from_table(
+        Path(cfg["labels"]), Path(cfg["root"]) if cfg.get("root") else None, styles=styles,
+        style_map=cfg.get("style_map"), skeleton_aliases=cfg.get("skeleton_aliases"),
+    )  # fmt: skip
+    write_table(catalog_path, rows, CATALOG_FIELDS)
+    write_table(rejects_path, kept_out, REJECT_FIELDS)
+    return len(rows)
+
+
+def synthetic_catalog(cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path, seed: int) -> int:
+    """Write the synthetic clips as BVH, then catalogue them like any local folder."""
+    from reslgan import synthetic
+
+    synthetic.write_dataset(Path(raw_dir), cfg, seed=seed)
+    return dir_catalog({"labels": str(Path(raw_dir) / "labels.tsv")}, catalog_path, rejects_path)
+
+
+def _find(trials: dict, trial_id: str) -> str:
+    """The config key of a trial id written differently (e.g. '7_1' for '07_01')."""
+    for key in trials:
+        if cmu_index.format_trial_id(*cmu_index.parse_trial_id(key)) == trial_id:
+            return key
+    raise KeyError(trial_id)

@@ -1,0 +1,96 @@
+# Data stages: a catalogue of labelled BVH files (from one source kind), clips in batches, shards.
+
+if config["source"] == "cmu":
+
+    rule download:
+        """Download the configured CMU trials (resumable, checksummed, locked) and write the catalogue."""
+        output:
+            catalog=DATA + "/catalog.tsv",
+            rejects=DATA + "/catalog_rejects.tsv",
+            lock=DATA + "/raw/cmu/download.lock",
+        params:
+            cfg=config["download"],
+            raw_dir=DATA + "/raw/cmu",
+            on_bad_input=config["on_bad_input"],
+        log:
+            "logs/download.log",
+        benchmark:
+            "benchmarks/download.tsv"
+        script:
+            "../scripts/download.py"
+
+elif config["source"] == "bvh_dir":
+
+    rule catalog:
+        """Catalogue a local folder of BVH files from its labels table."""
+        input:
+            labels=config["bvh_dir"]["labels"],
+        output:
+            catalog=DATA + "/catalog.tsv",
+            rejects=DATA + "/catalog_rejects.tsv",
+        params:
+            cfg=config["bvh_dir"],
+            styles=config["styles"],
+        log:
+            "logs/catalog.log",
+        benchmark:
+            "benchmarks/catalog.tsv"
+        script:
+            "../scripts/catalog.py"
+
+else:
+
+    rule synthesize:
+        """Write procedural CMU-skeleton BVH clips (neutral, tired, zombie, ...) and their catalogue."""
+        output:
+            catalog=DATA + "/catalog.tsv",
+            rejects=DATA + "/catalog_rejects.tsv",
+        params:
+            cfg=config["synthetic"],
+            raw_dir=DATA + "/raw/synthetic",
+            seed=config["seed"],
+        log:
+            "logs/synthesize.log",
+        benchmark:
+            "benchmarks/synthesize.tsv"
+        script:
+            "../scripts/synthesize.py"
+
+
+rule prepare:
+    """Parse, clean, retarget and encode one batch of the catalogue into a clip-store file."""
+    input:
+        catalog=DATA + "/catalog.tsv",
+    output:
+        store=DATA + "/clips/batch_{batch}.h5",
+        rejects=DATA + "/clips/rejects_{batch}.tsv",
+    params:
+        n_batches=N_BATCHES,
+        fps=config["fps"],
+        on_bad_input=config["on_bad_input"],
+    log:
+        "logs/prepare_{batch}.log",
+    benchmark:
+        "benchmarks/prepare_{batch}.tsv"
+    script:
+        "../scripts/prepare.py"
+
+
+rule shards:
+    """Cut clips into windows: HDF5 shards, Parquet index, train-split statistics; merge the rejects."""
+    input:
+        stores=expand(DATA + "/clips/batch_{batch}.h5", batch=BATCHES),
+        rejects=[DATA + "/catalog_rejects.tsv"] + expand(DATA + "/clips/rejects_{batch}.tsv", batch=BATCHES),
+    output:
+        shards=directory(DATA + "/shards"),
+        rejects=DATA + "/rejects.tsv",
+    params:
+        windows=config["windows"],
+        split=config["split"],
+        seed=config["seed"],
+    log:
+        "logs/shards.log",
+    benchmark:
+        "benchmarks/shards.tsv"
+    script:
+        "../scripts/shards.py"

@@ -1,0 +1,46 @@
+# Training stages: refine-net pretraining, then one GAN per variant (full and the ablations).
+
+
+rule pretrain_refine:
+    """Pretrain the convolutional refine net on real windows of every style (Adam)."""
+    input:
+        shards=DATA + "/shards",
+    output:
+        model=RESULTS + "/models/refine.pt",
+        log_csv=RESULTS + "/models/refine.log.csv",
+        curve=RESULTS + "/models/refine_curve.png",
+    params:
+        cfg={"model": config["model"], **config["refine"]},
+        seed=config["seed"],
+    threads: 2
+    resources:
+        **gpu_resources("refine"),
+    log:
+        "logs/pretrain_refine.log",
+    benchmark:
+        "benchmarks/pretrain_refine.tsv"
+    script:
+        "../scripts/pretrain_refine.py"
+
+
+rule train_gan:
+    """Train the residual-LSTM generator and the discriminator for one variant (RMSprop)."""
+    input:
+        shards=DATA + "/shards",
+        refine=RESULTS + "/models/refine.pt",
+    output:
+        model=RESULTS + "/models/gan_{variant}.pt",
+        log_csv=RESULTS + "/models/gan_{variant}.log.csv",
+        curve=RESULTS + "/models/gan_{variant}_curve.png",
+    params:
+        cfg={"model": config["model"], **config["gan"]},
+        seed=config["seed"],
+    threads: 1
+    resources:
+        **gpu_resources("gan"),
+    log:
+        "logs/train_gan_{variant}.log",
+    benchmark:
+        "benchmarks/train_gan_{variant}.tsv"
+    script:
+        "../scripts/train_gan.py"

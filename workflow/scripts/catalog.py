@@ -1,0 +1,9 @@
+"""Snakemake script of rule catalog: unpack, then call reslgan.sources.dir_catalog."""
+from reslgan.logs import log_to
+from reslgan.sources import dir_catalog
+
+with log_to(snakemake.log[0]):  # noqa: F821
+    dir_catalog(
+        snakemake.params.cfg, snakemake.output.catalog, snakemake.output.rejects,  # noqa: F821
+        snakemake.params.styles,  # noqa: F821
+    )

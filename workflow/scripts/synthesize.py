@@ -1,0 +1,9 @@
+"""Snakemake script of rule synthesize: unpack, then call reslgan.sources.synthetic_catalog."""
+from reslgan.logs import log_to
+from reslgan.sources import synthetic_catalog
+
+with log_to(snakemake.log[0]):  # noqa: F821
+    synthetic_catalog(
+        snakemake.params.cfg, snakemake.params.raw_dir, snakemake.output.catalog,  # noqa: F821
+        snakemake.output.rejects, snakemake.params.seed,  # noqa: F821
+    )
