@@ -19,5 +19,5 @@ include: "workflow/rules/evaluate.smk"
 
 rule all:
     input:
-        RESULTS + "/eval",
+        results_path("eval"),
     default_target: True

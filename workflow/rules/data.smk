@@ -5,12 +5,12 @@ if config["source"] == "cmu":
     rule download:
         """Download the configured CMU trials (resumable, checksummed, locked) and write the catalogue."""
         output:
-            catalog=DATA + "/catalog.tsv",
-            rejects=DATA + "/catalog_rejects.tsv",
-            lock=DATA + "/raw/cmu/download.lock",
+            catalog=data_path("catalog.tsv"),
+            rejects=data_path("catalog_rejects.tsv"),
+            lock=data_path("raw/cmu/download.lock"),
         params:
             cfg=config["download"],
-            raw_dir=DATA + "/raw/cmu",
+            raw_dir=lambda wildcards, output: os.path.dirname(output.lock),
             on_bad_input=config["on_bad_input"],
         log:
             "logs/download.log",
@@ -26,8 +26,8 @@ elif config["source"] == "bvh_dir":
         input:
             labels=config["bvh_dir"]["labels"],
         output:
-            catalog=DATA + "/catalog.tsv",
-            rejects=DATA + "/catalog_rejects.tsv",
+            catalog=data_path("catalog.tsv"),
+            rejects=data_path("catalog_rejects.tsv"),
         params:
             cfg=config["bvh_dir"],
             styles=config["styles"],
@@ -43,11 +43,12 @@ else:
     rule synthesize:
         """Write procedural CMU-skeleton BVH clips (neutral, tired, zombie, ...) and their catalogue."""
         output:
-            catalog=DATA + "/catalog.tsv",
-            rejects=DATA + "/catalog_rejects.tsv",
+            catalog=data_path("catalog.tsv"),
+            rejects=data_path("catalog_rejects.tsv"),
+            labels=data_path("raw/synthetic/labels.tsv"),
         params:
             cfg=config["synthetic"],
-            raw_dir=DATA + "/raw/synthetic",
+            raw_dir=lambda wildcards, output: os.path.dirname(output.labels),
             seed=config["seed"],
         log:
             "logs/synthesize.log",
@@ -60,10 +61,10 @@ else:
 rule prepare:
     """Parse, clean, retarget and encode one batch of the catalogue into a clip-store file."""
     input:
-        catalog=DATA + "/catalog.tsv",
+        catalog=data_path("catalog.tsv"),
     output:
-        store=DATA + "/clips/batch_{batch}.h5",
-        rejects=DATA + "/clips/rejects_{batch}.tsv",
+        store=data_path("clips/batch_{batch}.h5"),
+        rejects=data_path("clips/rejects_{batch}.tsv"),
     params:
         n_batches=N_BATCHES,
         fps=config["fps"],
@@ -79,11 +80,11 @@ rule prepare:
 rule shards:
     """Cut clips into windows: HDF5 shards, Parquet index, train-split statistics; merge the rejects."""
     input:
-        stores=expand(DATA + "/clips/batch_{batch}.h5", batch=BATCHES),
-        rejects=[DATA + "/catalog_rejects.tsv"] + expand(DATA + "/clips/rejects_{batch}.tsv", batch=BATCHES),
+        stores=expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES),
+        rejects=[data_path("catalog_rejects.tsv")] + expand(data_path("clips/rejects_{batch}.tsv"), batch=BATCHES),
     output:
-        shards=directory(DATA + "/shards"),
-        rejects=DATA + "/rejects.tsv",
+        shards=directory(data_path("shards")),
+        rejects=data_path("rejects.tsv"),
     params:
         windows=config["windows"],
         split=config["split"],

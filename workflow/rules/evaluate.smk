@@ -4,13 +4,13 @@
 rule evaluate:
     """Compare reslgan, its ablations, identity and the Gram baseline on the same test clips."""
     input:
-        shards=DATA + "/shards",
-        stores=expand(DATA + "/clips/batch_{batch}.h5", batch=BATCHES),
-        refine=RESULTS + "/models/refine.pt",
-        models=expand(RESULTS + "/models/gan_{variant}.pt", variant=VARIANTS),
-        rejects=DATA + "/rejects.tsv",
+        shards=data_path("shards"),
+        stores=expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES),
+        refine=results_path("models/refine.pt"),
+        models=expand(results_path("models/gan_{variant}.pt"), variant=VARIANTS),
+        rejects=data_path("rejects.tsv"),
     output:
-        directory(RESULTS + "/eval"),
+        directory(results_path("eval")),
     params:
         variants=VARIANTS,
         cfg=config["evaluate"],

@@ -4,11 +4,11 @@
 rule pretrain_refine:
     """Pretrain the convolutional refine net on real windows of every style (Adam)."""
     input:
-        shards=DATA + "/shards",
+        shards=data_path("shards"),
     output:
-        model=RESULTS + "/models/refine.pt",
-        log_csv=RESULTS + "/models/refine.log.csv",
-        curve=RESULTS + "/models/refine_curve.png",
+        model=results_path("models/refine.pt"),
+        log_csv=results_path("models/refine.log.csv"),
+        curve=results_path("models/refine_curve.png"),
     params:
         cfg={"model": config["model"], **config["refine"]},
         seed=config["seed"],
@@ -26,12 +26,12 @@ rule pretrain_refine:
 rule train_gan:
     """Train the residual-LSTM generator and the discriminator for one variant (RMSprop)."""
     input:
-        shards=DATA + "/shards",
-        refine=RESULTS + "/models/refine.pt",
+        shards=data_path("shards"),
+        refine=results_path("models/refine.pt"),
     output:
-        model=RESULTS + "/models/gan_{variant}.pt",
-        log_csv=RESULTS + "/models/gan_{variant}.log.csv",
-        curve=RESULTS + "/models/gan_{variant}_curve.png",
+        model=results_path("models/gan_{variant}.pt"),
+        log_csv=results_path("models/gan_{variant}.log.csv"),
+        curve=results_path("models/gan_{variant}_curve.png"),
     params:
         cfg={"model": config["model"], **config["gan"]},
         seed=config["seed"],

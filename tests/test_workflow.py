@@ -1,0 +1,110 @@
+"""The Snakemake workflow itself, run in a subprocess on a copy of the workflow files."""
+
+from __future__ import annotations
+
+import csv
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from reslgan.shards import load_index
+
+REPO = Path(__file__).resolve().parents[1]
+SNAKEMAKE = Path(sys.executable).with_name("snakemake")
+
+pytestmark = pytest.mark.slow
+
+
+def _workdir(tmp_path: Path) -> Path:
+    work = tmp_path / "wf"
+    work.mkdir()
+    for name in ("Snakefile", "config.yaml"):
+        shutil.copy(REPO / name, work / name)
+    for name in ("workflow", "config"):
+        shutil.copytree(REPO / name, work / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return work
+
+
+def _snakemake(work: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    env_path = f"{SNAKEMAKE.parent}:{Path('/usr/bin')}:{Path('/bin')}"
+    proc = subprocess.run(
+        [str(SNAKEMAKE), "-j2", *args], cwd=work, capture_output=True, text=True, timeout=timeout,
+        env={"PATH": env_path, "HOME": str(work), "PYTHONHASHSEED": "0"},
+    )  # fmt: skip
+    if proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-6000:]}")
+    return proc
+
+
+@pytest.mark.parametrize("overlay", [None, "config/ci.yaml", "config/shared.yaml"])
+def test_lint_finds_only_the_justified_conda_note(tmp_path: Path, overlay: str | None) -> None:
+    """README 'Linting' explains the one finding left: rules name no conda env (the venv is the env)."""
+    work = _workdir(tmp_path)
+    args = [str(SNAKEMAKE), "--lint"] + (["--configfile", overlay] if overlay else [])
+    proc = subprocess.run(args, cwd=work, capture_output=True, text=True, timeout=120,
+                          env={"PATH": f"{SNAKEMAKE.parent}:/usr/bin:/bin", "HOME": str(work)})  # fmt: skip
+    findings = [line.strip() for line in (proc.stdout + proc.stderr).splitlines() if line.strip().startswith("* ")]
+    assert findings, "expected the documented conda finding"
+    assert set(findings) == {"* Specify a conda environment or container for each rule.:"}, findings
+
+
+def test_ci_config_until_shards(tmp_path: Path) -> None:
+    work = _workdir(tmp_path)
+    _snakemake(work, "--configfile", "config/ci.yaml", "--until", "shards")
+    index = load_index(work / "data" / "shards" / "index.parquet")
+    assert set(index["style"]) == {"neutral", "tired", "zombie"}
+    assert set(index["split"]) == {"train", "val", "test"}
+    assert (work / "data" / "shards" / "stats.npz").is_file()
+    assert (work / "data" / "rejects.tsv").is_file()
+    # nothing to do on a rerun
+    proc = _snakemake(work, "-n", "--configfile", "config/ci.yaml", "--until", "shards")
+    assert re.search(r"^total\s+0$", proc.stdout + proc.stderr, re.M), proc.stdout + proc.stderr
+
+
+def test_bad_file_is_rejected_or_stops_the_run(tmp_path: Path) -> None:
+    work = _workdir(tmp_path)
+    folder = work / "mine"
+    folder.mkdir()
+    _snakemake(work, "--configfile", "config/ci.yaml", "--until", "synthesize")
+    good = sorted((work / "data" / "raw" / "synthetic").glob("*.bvh"))
+    for path in good:
+        shutil.copy(path, folder / path.name)
+    (folder / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n}\n")
+    with open(folder / "labels.tsv", "w") as fh:
+        fh.write("path\taction\tstyle\tsubject\n")
+        for path in good:
+            style = path.stem.split("_")[0]
+            fh.write(f"{path.name}\twalk\t{style}\ts\n")
+        fh.write("broken.bvh\twalk\tneutral\ts\n")
+    overlay = work / "mine.yaml"
+    overlay.write_text(f"source: bvh_dir\ndata_dir: data/mine\nbvh_dir:\n  labels: {folder / 'labels.tsv'}\n")
+    _snakemake(work, "--configfile", "config/ci.yaml", str(overlay), "--until", "shards")
+    with open(work / "data" / "mine" / "rejects.tsv") as fh:
+        rejects = list(csv.DictReader(fh, delimiter="\t"))
+    bad = [r for r in rejects if r["file"].endswith("broken.bvh")]
+    assert len(bad) == 1 and bad[0]["stage"] == "parse" and "broken.bvh:4:" in bad[0]["reason"]
+
+    overlay.write_text(overlay.read_text().replace("data/mine", "data/mine_fail") + "on_bad_input: fail\n")
+    with pytest.raises(AssertionError, match=r"broken\.bvh:4"):
+        _snakemake(work, "--configfile", "config/ci.yaml", str(overlay), "--until", "shards")
+    clips = work / "data" / "mine_fail" / "clips"
+    assert len(list(clips.glob("batch_*.h5"))) < 2  # the batch with the bad file wrote nothing
+    assert not list(clips.glob(".*tmp*"))  # and left no temporary file
+    assert not (work / "data" / "mine_fail" / "shards").exists()
+
+
+def test_shared_config_until_shards(tmp_path: Path, shared_mocap: Path) -> None:
+    work = _workdir(tmp_path)
+    overlay = work / "where.yaml"
+    overlay.write_text(f"bvh_dir:\n  root: {shared_mocap}\n  labels: {shared_mocap / 'MANIFEST.tsv'}\n")
+    _snakemake(work, "--configfile", "config/shared.yaml", str(overlay), "--until", "shards")
+    index = load_index(work / "data" / "shared" / "shards" / "index.parquet")
+    assert len(set(index["clip"])) > 800
+    assert {"neutral", "tired", "old"} <= set(index["style"])
+    with open(work / "data" / "shared" / "rejects.tsv") as fh:
+        stages = {r["stage"] for r in csv.DictReader(fh, delimiter="\t")}
+    assert stages <= {"select", "shards"}  # every real file parses and retargets
