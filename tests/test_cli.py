@@ -1,0 +1,91 @@
+"""The single-file CLI, run as a user would: `python -m reslgan ...` in a subprocess."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reslgan import bvh, kinematics
+from reslgan.skeleton import CANONICAL
+
+TWELVE_01 = "cmu/mb2010/12_01.bvh"
+BANDAI = "styled/bandai2/dataset-2_walk_exhausted_001.bvh"
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "reslgan", *args], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("command", ["inspect", "features", "reconstruct", "download", "synth", "stylize"])
+def test_every_subcommand_has_help(command: str) -> None:
+    proc = _run(command, "--help")
+    assert proc.returncode == 0 and "usage: reslgan " + command in proc.stdout
+    assert len(proc.stdout.splitlines()) > 3
+
+
+def test_inspect_real_file(shared_mocap: Path) -> None:
+    proc = _run("inspect", str(shared_mocap / TWELVE_01))
+    assert proc.returncode == 0, proc.stderr
+    assert "joints:   31" in proc.stdout and "frames:   524" in proc.stdout
+    assert "skeleton: cmu_mb2010_31j" in proc.stdout and "fps:      120" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "phrase"),
+    [
+        ("", None, "empty"),
+        ("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xposition Yposition Zposition\n}\n"
+         "MOTION\nFrames: 2\nFrame Time: 0.1\n0 0 0\n0 0\n", 11, ""),
+        ("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xposition Yposition Wposition\n}\n", 5, ""),
+    ],
+)  # fmt: skip
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, text: str, line: int | None, phrase: str) -> None:
+    path = tmp_path / "bad.bvh"
+    path.write_text(text)
+    proc = _run("inspect", str(path))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    prefix = f"error: {path}:{line}:" if line else f"error: {path}"
+    assert lines[0].startswith(prefix), lines[0]
+    assert phrase in lines[0].lower()
+
+
+def test_missing_file_is_one_line(tmp_path: Path) -> None:
+    proc = _run("features", str(tmp_path / "nope.bvh"), "-o", str(tmp_path / "x.npz"))
+    assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.splitlines()) == 1
+    assert not (tmp_path / "x.npz").exists()
+
+
+@pytest.mark.parametrize("relpath", [TWELVE_01, BANDAI])
+def test_features_then_reconstruct_round_trip(tmp_path: Path, shared_mocap: Path, relpath: str) -> None:
+    npz, out = tmp_path / "f.npz", tmp_path / "out.bvh"
+    proc = _run("features", str(shared_mocap / relpath), "-o", str(npz))
+    assert proc.returncode == 0, proc.stderr
+    data = np.load(npz)
+    t = data["features"].shape[0]
+    assert data["features"].shape == (t, 66) and data["features"].dtype == np.float32
+    assert data["positions"].shape == (t, 21, 3) and data["contacts"].shape == (t, 4)
+    assert list(data["joint_names"]) == list(CANONICAL.names) and float(data["fps"]) == 60.0
+    np.testing.assert_array_equal(data["parents"], CANONICAL.parents)
+
+    proc = _run("reconstruct", str(npz), "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    motion = bvh.read(out)
+    assert motion.n_frames == t and motion.skeleton.names == CANONICAL.names
+    positions = kinematics.motion_positions(motion)
+    error_mm = 1000 * np.abs(positions - data["positions"]).max()
+    assert error_mm < 1.0, f"reconstructed BVH is {error_mm:.3f} mm off"
+    bones = np.linalg.norm(positions[:, 1:] - positions[:, CANONICAL.parents[1:]], axis=-1)
+    np.testing.assert_allclose(bones, np.broadcast_to(CANONICAL.bone_lengths()[1:], bones.shape), atol=1e-5)
+
+
+def test_reconstruct_rejects_other_npz(tmp_path: Path) -> None:
+    np.savez(tmp_path / "x.npz", other=np.zeros(3))
+    proc = _run("reconstruct", str(tmp_path / "x.npz"), "-o", str(tmp_path / "o.bvh"))
+    assert proc.returncode == 2 and "not a features file" in proc.stderr
+    assert not (tmp_path / "o.bvh").exists()
