@@ -108,7 +108,7 @@ def test_prepare_batch_rejects_bad_files_and_keeps_good(tmp_path: Path, shared_m
     assert rejects["weird.bvh"]["stage"] == "retarget" and "joint-map" in rejects["weird.bvh"]["reason"]
     assert rejects["missing.bvh"]["stage"] == "parse"
     (clip,) = load_clips([tmp_path / "store.h5"])
-    assert clip.features.shape == (261, 66) and clip.positions.shape == (261, 21, 3)  # T-pose dropped, 60 fps
+    assert clip.features.shape == (262, 66) and clip.positions.shape == (262, 21, 3)  # T-pose dropped, 60 fps
     assert clip.labels["family"] == "cmu_mb2010_31j" and clip.fps == 60.0
 
     with pytest.raises(dataset.DataError, match=r"on_bad_input: fail.*bad\.bvh:\d+"):

@@ -1,0 +1,388 @@
+"""Retargeting: any supported mocap skeleton -> joint positions on the canonical 21-joint skeleton.
+
+Why positions: the source skeletons disagree on rest poses, joint orientations and bone lengths
+(CMU T-pose with splayed legs, Bandai bones along local X, iClone Z-up root), but they agree on where
+the joints are in the world. So the source is run through its own FK, the 21 canonical joints are
+picked out by a joint map, scaled by leg length, and fitted onto ``CANONICAL`` by IK, which keeps the
+bone directions and gives every bone exactly its canonical length.
+
+Families (all verified on /work/shared/mocap: world Y up, right-handed, character's left on +X when
+facing +Z, so no axis or facing change is needed):
+
+================== ====================== ===================================================
+family             folder                 notes
+================== ====================== ===================================================
+cmu_mb2010_31j     cmu/mb2010, xia_cmu31  same names as CANONICAL; frame 0 of MB-2010 is a T-pose
+cmu_m21            styled/bfa_m21         21-joint CMU cut; hand index = LeftHand End Site (zero)
+cmu_daz_friendly   cmu/daz                hip/abdomen/chest/neck/head; toe = lFoot End Site
+bandai_22j         styled/bandai1, 2      6 channels per joint, joint_Root above Hips; cm
+iclone_cc_base     cmu/iclone_cc          100/101 joints; root OFFSET is added to its positions
+================== ====================== ===================================================
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from reslgan.kinematics import euler_to_quat, forward_kinematics, inverse_kinematics, quat_to_matrix, resample
+from reslgan.motion import Motion
+from reslgan.skeleton import CANONICAL, CANONICAL_NAMES, Skeleton, canonical_leg_length
+
+END = "/end"  # suffix of a joint-map value that names a joint's BVH End Site instead of the joint
+
+JOINT_MAP_HINT = (
+    "pass a joint map (canonical joint -> source joint or '<joint>/end'): `--skeleton joint-map.yaml` "
+    "on the CLI, or the config key `skeleton` for this source (see docs/joint_map_example.yaml)"
+)
+
+
+class RetargetError(ValueError):
+    """A skeleton that cannot be mapped onto the canonical one, or a bad joint map.
+
+    ``missing`` lists the canonical joints that could not be found (empty for other problems).
+    """
+
+    def __init__(self, message: str, missing: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.missing = tuple(missing)
+
+    def __reduce__(self):  # keep ``missing`` across pickling (multiprocessing, snakemake)
+        return (type(self), (str(self), self.missing))
+
+
+def _sided(template: dict[str, str], left: str, right: str) -> dict[str, str]:
+    """Expand a map written for the left side ('{s}' in keys) to both sides."""
+    out = {}
+    for key, value in template.items():
+        if "{S}" in key:
+            out[key.replace("{S}", "Left")] = value.replace("{s}", left)
+            out[key.replace("{S}", "Right")] = value.replace("{s}", right)
+        else:
+            out[key] = value
+    return {name: out[name] for name in CANONICAL_NAMES}
+
+
+#: canonical joint -> source joint (or '<joint>/end'), per family. Choices where no exact joint exists:
+#: - Spine1 is the joint the arms and neck branch from; Neck1 is the neck base above it.
+#: - {S}HandIndex1 is the hand direction: CMU's own LeftHandIndex1, the middle-finger base on Daz and
+#:   iClone (in line with the hand, as CMU's is), and the hand's End Site on Bandai and the m21 cut.
+#:   Those End Sites have zero offset, so the hand bone has no direction there and IK keeps the hand
+#:   straight in line with the forearm (identity local rotation).
+#: - Daz has no toe joint: {S}ToeBase is the foot's End Site (the toe tip).
+FAMILIES: dict[str, dict[str, str]] = {
+    "cmu_mb2010_31j": _sided(
+        {
+            "Hips": "Hips", "{S}UpLeg": "{s}UpLeg", "{S}Leg": "{s}Leg", "{S}Foot": "{s}Foot",
+            "{S}ToeBase": "{s}ToeBase", "Spine": "Spine", "Spine1": "Spine1", "Neck1": "Neck1", "Head": "Head",
+            "{S}Arm": "{s}Arm", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}HandIndex1",
+        },
+        "Left", "Right",
+    ),
+    "cmu_m21": _sided(
+        {
+            "Hips": "Hips", "{S}UpLeg": "{s}UpLeg", "{S}Leg": "{s}Leg", "{S}Foot": "{s}Foot",
+            "{S}ToeBase": "{s}ToeBase", "Spine": "Spine", "Spine1": "Spine1", "Neck1": "Neck1", "Head": "Head",
+            "{S}Arm": "{s}Arm", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}Hand" + END,
+        },
+        "Left", "Right",
+    ),
+    "cmu_daz_friendly": _sided(
+        {
+            "Hips": "hip", "{S}UpLeg": "{s}Thigh", "{S}Leg": "{s}Shin", "{S}Foot": "{s}Foot",
+            "{S}ToeBase": "{s}Foot" + END, "Spine": "abdomen", "Spine1": "chest", "Neck1": "neck", "Head": "head",
+            "{S}Arm": "{s}Shldr", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}Mid1",
+        },
+        "l", "r",
+    ),
+    "bandai_22j": _sided(
+        {
+            "Hips": "Hips", "{S}UpLeg": "UpperLeg_{s}", "{S}Leg": "LowerLeg_{s}", "{S}Foot": "Foot_{s}",
+            "{S}ToeBase": "Toes_{s}", "Spine": "Spine", "Spine1": "Chest", "Neck1": "Neck", "Head": "Head",
+            "{S}Arm": "UpperArm_{s}", "{S}ForeArm": "LowerArm_{s}", "{S}Hand": "Hand_{s}",
+            "{S}HandIndex1": "Hand_{s}" + END,
+        },
+        "L", "R",
+    ),
+    "iclone_cc_base": _sided(
+        {
+            "Hips": "CC_Base_Hip", "{S}UpLeg": "CC_Base_{s}_Thigh", "{S}Leg": "CC_Base_{s}_Calf",
+            "{S}Foot": "CC_Base_{s}_Foot", "{S}ToeBase": "CC_Base_{s}_ToeBase", "Spine": "CC_Base_Spine01",
+            "Spine1": "CC_Base_Spine02", "Neck1": "CC_Base_NeckTwist01", "Head": "CC_Base_Head",
+            "{S}Arm": "CC_Base_{s}_Upperarm", "{S}ForeArm": "CC_Base_{s}_Forearm", "{S}Hand": "CC_Base_{s}_Hand",
+            "{S}HandIndex1": "CC_Base_{s}_Mid1",
+        },
+        "L", "R",
+    ),
+}  # fmt: skip
+
+#: Families whose root position channels are offsets from the root's rest OFFSET, not absolute: the
+#: iClone files that start at CC_Base_Hip have OFFSET 0 105.2 0 and position channels around y = 0.
+_ROOT_CHANNELS_RELATIVE = frozenset({"iclone_cc_base"})
+
+_L_UP_LEG, _L_LEG, _L_FOOT = (CANONICAL.index(n) for n in ("LeftUpLeg", "LeftLeg", "LeftFoot"))
+_R_UP_LEG, _R_LEG, _R_FOOT = (CANONICAL.index(n) for n in ("RightUpLeg", "RightLeg", "RightFoot"))
+_HEAD = CANONICAL.index("Head")
+
+
+@dataclass(frozen=True)
+class Retargeted:
+    """A clip on ``CANONICAL``: positions (T, 21, 3) float64 metres at ``fps``.
+
+    ``family`` is the source skeleton family (or ``custom`` / ``custom:<file>`` for a joint map);
+    ``scale`` is metres per source unit (canonical leg length / source leg length).
+    """
+
+    positions: np.ndarray
+    family: str
+    fps: float
+    scale: float
+
+
+# ------------------------------------------------------------------------------------- joint maps
+
+
+def _missing(skeleton: Skeleton, joint_map: dict[str, str]) -> list[str]:
+    """Canonical joints whose mapped source joint (or End Site) the skeleton lacks."""
+    names = set(skeleton.names)
+    out = []
+    for canon in CANONICAL_NAMES:
+        value = joint_map[canon]
+        if value.endswith(END):
+            joint = value[: -len(END)]
+            if joint not in names or skeleton.index(joint) not in skeleton.end_sites:
+                out.append(canon)
+        elif value not in names:
+            out.append(canon)
+    return out
+
+
+def detect_family(skeleton: Skeleton) -> str:
+    """The family whose joint map the skeleton's joint names satisfy; RetargetError if none does."""
+    misses = {}
+    for family, joint_map in FAMILIES.items():
+        missing = _missing(skeleton, joint_map)
+        if not missing:
+            return family
+        misses[family] = missing
+    closest = min(misses, key=lambda f: len(misses[f]))
+    missing = misses[closest]
+    wanted = ", ".join(f"{c} (as {FAMILIES[closest][c]!r})" for c in missing)
+    shown = ", ".join(skeleton.names[:8]) + (", ..." if len(skeleton) > 8 else "")
+    raise RetargetError(
+        f"skeleton of {len(skeleton)} joints ({shown}) matches no known family ({', '.join(FAMILIES)}); "
+        f"the closest, {closest}, lacks {len(missing)} canonical joint(s): {wanted}; {JOINT_MAP_HINT}",
+        missing=tuple(missing),
+    )
+
+
+def validate_joint_map(data: object, origin: str = "<joint map>") -> dict[str, str]:
+    """Check a joint map: exactly the 21 canonical names as keys, non-empty strings as values."""
+    if not isinstance(data, dict):
+        raise RetargetError(f"{origin}: a joint map must be a mapping canonical joint -> source joint")
+    keys = {str(k) for k in data}
+    missing = [n for n in CANONICAL_NAMES if n not in keys]
+    unknown = sorted(keys - set(CANONICAL_NAMES))
+    problems = []
+    if missing:
+        problems.append(f"missing canonical joint(s): {', '.join(missing)}")
+    if unknown:
+        problems.append(f"unknown key(s): {', '.join(unknown)} (canonical joints are {', '.join(CANONICAL_NAMES)})")
+    bad = [str(k) for k, v in data.items() if not isinstance(v, str) or not v.strip() or v.strip() == END]
+    if bad:
+        problems.append(f"value(s) not a joint name (or '<joint>/end'): {', '.join(bad)}")
+    if problems:
+        raise RetargetError(f"{origin}: bad joint map: " + "; ".join(problems), missing=tuple(missing))
+    return {name: data[name].strip() for name in CANONICAL_NAMES}
+
+
+def load_joint_map(path: str | os.PathLike) -> dict[str, str]:
+    """Read a YAML joint map (canonical joint -> source joint name or '<joint>/end')."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise RetargetError(f"{path}: cannot read joint map ({exc.strerror or exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        reason = getattr(exc, "problem", None) or str(exc)
+        raise RetargetError(f"{where}: joint map is not valid YAML: {reason}") from None
+    return validate_joint_map(data, str(path))
+
+
+def resolve_skeleton(spec: str | os.PathLike | dict, skeleton: Skeleton) -> tuple[str, dict[str, str]]:
+    """(family, joint map) for ``spec``: 'auto', a family name, a joint-map YAML path, or a dict."""
+    if isinstance(spec, dict):
+        return "custom", validate_joint_map(spec)
+    spec_str = os.fspath(spec)
+    if spec_str in ("", "auto"):
+        family = detect_family(skeleton)
+        return family, FAMILIES[family]
+    if spec_str in FAMILIES:
+        return spec_str, FAMILIES[spec_str]
+    path = Path(spec_str)
+    if path.suffix.lower() in (".yaml", ".yml") or path.exists():
+        return f"custom:{path.name}", load_joint_map(path)
+    raise RetargetError(
+        f"unknown skeleton {spec_str!r}: use 'auto', one of {', '.join(FAMILIES)}, or a joint-map .yaml path"
+    )
+
+
+# ------------------------------------------------------------------------------------- T-pose frame
+
+
+def drop_tpose_frame(motion: Motion) -> Motion:
+    """Drop a synthetic rest/T-pose frame 0 (Hahne's CMU BVH releases add one), else return the clip.
+
+    Why this test: in MB-2010 frame 0 has integer angles (0 except legs +-21, neck/head -16/21/11,
+    arms +-8 degrees) and in the Daz release a near-zero default pose; both have the root rotation
+    exactly 0 and jump far (75-136 degrees at some joint) from frame 1, while real frames then move a
+    few degrees per frame. Clips without it (Xia, m21, Bandai, iClone) have a non-zero root rotation
+    or no such jump, and are returned unchanged.
+    """
+    if motion.n_frames < 3 or np.any(motion.euler[0, 0] != 0.0):
+        return motion
+    quats = motion.slice(0, 12).rotations()
+    dot = np.abs(np.sum(quats[:-1] * quats[1:], axis=-1)).clip(max=1.0)
+    step = np.degrees(2.0 * np.arccos(dot)).max(axis=1)  # largest joint rotation between frames k, k+1
+    if step[0] > 20.0 and step[0] > 4.0 * np.median(step[1:]) + 1.0:
+        return motion.slice(1)
+    return motion
+
+
+# ------------------------------------------------------------------------------------- retargeting
+
+
+def nominal_rate(fps: float) -> float:
+    """The whole-number rate a BVH frame rate stands for, when it is within 0.05 % of one.
+
+    Why: files write the frame time rounded (``.0083333``, ``0.016667``), so 1 / Frame Time is
+    120.0005 or 59.999; resampling from those to 120 or 60 would shift every frame by a fraction and
+    drop the last one.
+    """
+    nearest = float(round(fps))
+    return nearest if nearest > 0 and abs(fps - nearest) <= 5e-4 * nearest else float(fps)
+
+
+def _local_quats(motion: Motion, joints: np.ndarray) -> np.ndarray:
+    """Local rotations (T, len(joints), 4) of the chosen joints only (iClone has 100 joints)."""
+    t = motion.n_frames
+    out = np.empty((t, len(joints), 4))
+    orders = [motion.rotation_orders[j] for j in joints]
+    for order in set(orders):
+        cols = [k for k, o in enumerate(orders) if o == order]
+        out[:, cols] = euler_to_quat(motion.euler[:, joints[cols]], order)
+    return out
+
+
+def _sub_skeleton(skeleton: Skeleton, wanted: list[int]) -> tuple[np.ndarray, Skeleton]:
+    """The wanted joints and all their ancestors, as (indices into skeleton, their own Skeleton)."""
+    keep: set[int] = set()
+    for j in wanted:
+        while j >= 0 and j not in keep:
+            keep.add(j)
+            j = int(skeleton.parents[j])
+    joints = np.array(sorted(keep), dtype=np.int64)
+    position = {int(j): k for k, j in enumerate(joints)}
+    parents = np.array([position.get(int(skeleton.parents[j]), -1) for j in joints], dtype=np.int64)
+    ends = {position[j]: off for j, off in skeleton.end_sites.items() if j in position}
+    names = tuple(skeleton.names[j] for j in joints)
+    return joints, Skeleton(names, parents, skeleton.offsets[joints], ends)
+
+
+def _up_to_y(target: np.ndarray, origin: str) -> np.ndarray:
+    """For joint maps of unknown skeletons: turn Z-up data to Y-up (head above hips decides)."""
+    up = target[:, _HEAD] - target[:, 0]
+    up = np.median(up / np.maximum(np.linalg.norm(up, axis=-1, keepdims=True), 1e-12), axis=0)
+    axis = int(np.argmax(np.abs(up)))
+    if axis == 1 and up[1] > 0:
+        return target
+    if axis == 2 and up[2] > 0:  # Z up -> Y up: rotate -90 degrees about X, (x, y, z) -> (x, z, -y)
+        return np.stack([target[..., 0], target[..., 2], -target[..., 1]], axis=-1)
+    raise RetargetError(f"{origin}: cannot tell the up axis (median head - hips direction {np.round(up, 2)})")
+
+
+def retarget(
+    motion: Motion,
+    skeleton: str | os.PathLike | dict = "auto",
+    fps: float = 60.0,
+    fps_in: float | None = None,
+) -> Retargeted:
+    """Retarget a clip onto ``CANONICAL`` at ``fps`` (does not drop a T-pose frame: see drop_tpose_frame).
+
+    skeleton: 'auto' (detect the family from joint names), a family name, a joint-map YAML path, or a
+    joint-map dict. fps_in: the clip's true capture rate (default ``motion.fps``; pass 60 for the CMU
+    trials captured at 60 fps whose BVH says 120); a rate within 0.05 % of a whole number is taken as
+    that number (see ``nominal_rate``). Steps: resample the source's local rotations
+    (slerp) and translations to ``fps``; source FK; pick the 21 joints; scale by canonical / source
+    leg length (hip -> knee -> ankle); IK onto CANONICAL; place the root so the canonical hip joints'
+    midpoint sits on the source's (the skeletons put the Hips joint at different heights above the
+    hip joints, and this keeps the feet on the source's floor); FK. Returns those FK positions.
+    """
+    origin = motion.source or "<motion>"
+    try:
+        family, joint_map = resolve_skeleton(skeleton, motion.skeleton)
+    except RetargetError as exc:
+        raise RetargetError(f"{origin}: {exc}", exc.missing) from None
+    missing = _missing(motion.skeleton, joint_map)
+    if missing:
+        wanted = ", ".join(f"{c} (as {joint_map[c]!r})" for c in missing)
+        raise RetargetError(
+            f"{origin}: skeleton has no joint for canonical {wanted} in joint map {family}; {JOINT_MAP_HINT}",
+            missing=tuple(missing),
+        )
+    if motion.n_frames < 1:
+        raise RetargetError(f"{origin}: clip has no frames")
+
+    src = motion.skeleton
+    mapped = [src.index(v[: -len(END)] if v.endswith(END) else v) for v in joint_map.values()]
+    joints, sub = _sub_skeleton(src, mapped)
+    where = {int(j): k for k, j in enumerate(joints)}
+    sub_index = np.array([where[j] for j in mapped])
+
+    quats = _local_quats(motion, joints)
+    translations = motion.translations[:, joints]
+    if family in _ROOT_CHANNELS_RELATIVE and any(c.endswith("position") for c in motion.channels[0]):
+        translations = translations.copy()
+        translations[:, 0] += src.offsets[0]
+    quats, translations = resample(quats, translations, nominal_rate(fps_in or motion.fps), fps)
+
+    positions, global_q = forward_kinematics(sub, quats, translations)
+    target = positions[:, sub_index]
+    for c, value in enumerate(joint_map.values()):
+        if value.endswith(END):
+            k = sub_index[c]
+            target[:, c] += np.einsum("tab,b->ta", quat_to_matrix(global_q[:, k]), sub.end_sites[k])
+    if family.startswith("custom"):
+        target = _up_to_y(target, origin)
+
+    leg = np.median(
+        0.5
+        * (
+            np.linalg.norm(target[:, _L_UP_LEG] - target[:, _L_LEG], axis=-1)
+            + np.linalg.norm(target[:, _L_LEG] - target[:, _L_FOOT], axis=-1)
+            + np.linalg.norm(target[:, _R_UP_LEG] - target[:, _R_LEG], axis=-1)
+            + np.linalg.norm(target[:, _R_LEG] - target[:, _R_FOOT], axis=-1)
+        )
+    )
+    if not np.isfinite(leg) or leg <= 1e-9:
+        raise RetargetError(f"{origin}: source legs have zero length (hip, knee and ankle coincide)")
+    scale = canonical_leg_length() / leg
+    target *= scale
+
+    local, _ = inverse_kinematics(target)
+    offsets = CANONICAL.offsets
+    root_rot = quat_to_matrix(local[:, 0])
+    hips_mid_rest = 0.5 * (offsets[_L_UP_LEG] + offsets[_R_UP_LEG])
+    hips_mid = 0.5 * (target[:, _L_UP_LEG] + target[:, _R_UP_LEG])
+    canon_t = np.broadcast_to(offsets, local.shape[:2] + (3,)).copy()
+    canon_t[:, 0] = hips_mid - np.einsum("tab,b->ta", root_rot, hips_mid_rest)
+    out, _ = forward_kinematics(CANONICAL, local, canon_t)
+    return Retargeted(out, family, float(fps), float(scale))
