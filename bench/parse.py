@@ -1,0 +1,186 @@
+"""Benchmark ``reslgan.bvh`` on the shared mocap set: against ``np.fromstring`` on the same bytes, and bvhio.
+
+Run: ``.venv/bin/python bench/parse.py [--limit N] [--reps R]``. Every figure is the sum over files of
+each file's best of R runs (the sandbox shares its 2 cores, so best-of filters out other processes);
+the compared calls are interleaved file by file so background load hits both sides alike.
+
+1. ``reslgan.bvh.parse`` (bytes in memory) and ``reslgan.bvh.read`` (from the page cache) over every
+   file, against ``np.fromstring(motion_block, sep=" ")`` on the same files' motion blocks (goal >= 0.6x).
+2. ``reslgan.bvh.read`` against ``bvhio.readAsBvh`` on a subset spread across folders (goal: >= 6x faster).
+3. Ours read + FK + retarget + features against ``bvhio.readAsHierarchy`` on that subset (goal >= 20x).
+4. ``reslgan.bvh.dumps`` output speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from reslgan import bvh  # noqa: E402
+
+CANDIDATES = (Path("/work/shared/mocap"), REPO.parent / "shared" / "mocap")
+_FRAME_TIME = re.compile(rb"^[ \t]*Frame\s+Time[^\n]*\n", re.MULTILINE)
+
+
+def find_shared() -> Path | None:
+    for path in CANDIDATES:
+        if (path / "MANIFEST.tsv").is_file():
+            return path
+    return None
+
+
+def timed(items: list, funcs: dict[str, Callable], reps: int) -> dict[str, float]:
+    """Sum over items of each function's best-of-``reps`` time, calls interleaved item by item.
+
+    Each function gets its own header cache, emptied at the start of every pass, so what one
+    function parsed never speeds up another, and a repeat of a file does not find its own header
+    cached: a file only gains from the cache when an earlier file of the same pass had its header,
+    as in one real pass over a data set. Names ending in "(no header cache)" get an empty one each call.
+    """
+    real_cache = bvh._HIERARCHY_CACHE
+    best = {name: np.full(len(items), np.inf) for name in funcs}
+    try:
+        for _ in range(reps):
+            caches = {name: {} for name in funcs}
+            for k, item in enumerate(items):
+                for name, fn in funcs.items():
+                    if name.endswith("(no header cache)"):
+                        caches[name].clear()
+                    bvh._HIERARCHY_CACHE = caches[name]
+                    start = time.perf_counter()
+                    fn(item)
+                    best[name][k] = min(best[name][k], time.perf_counter() - start)
+    finally:
+        bvh._HIERARCHY_CACHE = real_cache
+    return {name: float(v.sum()) for name, v in best.items()}
+
+
+def spread_subset(relpaths: list[str], n: int) -> list[str]:
+    """``n`` files taken round-robin across folders, evenly spaced within each folder."""
+    groups: dict[str, list[str]] = defaultdict(list)
+    for rel in sorted(relpaths):
+        groups[str(Path(rel).parent)].append(rel)
+    picks: dict[str, list[str]] = {}
+    share = {g: 0 for g in groups}
+    left = min(n, len(relpaths))
+    while left:
+        for g in sorted(groups):
+            if left and share[g] < len(groups[g]):
+                share[g] += 1
+                left -= 1
+    for g, k in share.items():
+        files = groups[g]
+        picks[g] = [files[int(i)] for i in np.linspace(0, len(files) - 1, k).round()] if k else []
+    return [f for g in sorted(picks) for f in picks[g]]
+
+
+def pipelines() -> dict[str, Callable[[Path], object]]:
+    """Ours read + FK (+ retarget + features), or as much of it as exists (other modules are optional)."""
+    try:
+        from reslgan.kinematics import motion_positions
+    except ImportError as exc:
+        print(f"  (reslgan.kinematics not importable: {exc}; section 3 times parse only)")
+        return {"ours read only (NO FK/features yet)": bvh.read}
+    out = {"ours read+FK (whole skeleton)": lambda path: motion_positions(bvh.read(path))}
+    try:
+        from reslgan.features import encode
+        from reslgan.retarget import retarget
+    except ImportError as exc:
+        print(f"  (reslgan.retarget/features not importable: {exc}; no features line)")
+        return out
+
+    def features(path: Path) -> object:
+        target = retarget(bvh.read(path))  # FK of the mapped joints, IK + FK onto CANONICAL at 60 fps
+        return encode(target.positions, target.fps)
+
+    out["ours read+retarget(FK,IK)+features"] = features
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--limit", type=int, default=40, help="files in the bvhio subset (default 40)")
+    ap.add_argument("--reps", type=int, default=3, help="runs per file; the best counts (default 3)")
+    ap.add_argument("--bvhio-reps", type=int, default=2, help="runs per file in the bvhio sections (default 2)")
+    ap.add_argument("--all-limit", type=int, default=0, help="cap on files for section 1 (0 = all)")
+    args = ap.parse_args(argv)
+
+    shared = find_shared()
+    if shared is None:
+        print(f"SKIPPED: no shared mocap folder (looked in {', '.join(map(str, CANDIDATES))})")
+        return 0
+    with open(shared / "MANIFEST.tsv", newline="") as fh:
+        rel_all = [row["relpath"] for row in csv.DictReader(fh, delimiter="\t")]
+    rel_one = spread_subset(rel_all, args.all_limit) if args.all_limit else rel_all
+    rows: list[tuple[str, str, str, str]] = []  # (what, files, MB/s, ratio)
+
+    # 1. ours vs np.fromstring on the motion block of the same bytes
+    datas = [(shared / rel).read_bytes() for rel in rel_one]
+    blocks = [data[_FRAME_TIME.search(data).end() :] for data in datas]
+    items = list(zip(rel_one, datas, blocks, strict=True))
+    t = timed(items, {
+        "fromstring": lambda it: np.fromstring(it[2], sep=" "),
+        "parse": lambda it: bvh.parse(it[1], it[0]),
+        "parse (no header cache)": lambda it: bvh.parse(it[1], it[0]),
+        "read": lambda it: bvh.read(shared / it[0]),
+    }, args.reps)  # fmt: skip
+    mb_file = sum(map(len, datas)) / 1e6
+    mb_block = sum(map(len, blocks)) / 1e6
+    n1 = f"{len(datas)} ({mb_file:.1f} MB)"
+    rows.append(("np.fromstring(motion block)", n1, f"{mb_block / t['fromstring']:.1f}", "1.00 (reference)"))
+    for name, what in (("parse", "reslgan.bvh.parse(bytes)"), ("parse (no header cache)", "  same, no header cache"),
+                       ("read", "reslgan.bvh.read(path)")):  # fmt: skip
+        ratio = f"{t['fromstring'] / t[name]:.2f}x  (goal >= 0.6x)"
+        rows.append((what, n1, f"{mb_file / t[name]:.1f}", ratio))
+
+    # 2 + 3. bvhio on a subset
+    subset = [shared / rel for rel in spread_subset(rel_all, args.limit)]
+    mb_sub = sum(path.stat().st_size for path in subset) / 1e6
+    n2 = f"{len(subset)} ({mb_sub:.1f} MB)"
+    try:
+        import bvhio
+    except ImportError as exc:
+        rows.append(("bvhio comparisons", n2, "-", f"SKIPPED: bvhio not installed ({exc})"))
+        bvhio = None
+    if bvhio is not None:
+        ours = pipelines()
+        t = timed(subset, {
+            "bvhio.readAsBvh": lambda path: bvhio.readAsBvh(str(path)),
+            "reslgan.bvh.read": bvh.read,
+            "bvhio.readAsHierarchy": lambda path: bvhio.readAsHierarchy(str(path)),
+            **ours,
+        }, args.bvhio_reps)  # fmt: skip
+        rows.append(("bvhio.readAsBvh", n2, f"{mb_sub / t['bvhio.readAsBvh']:.1f}", "1.00 (reference)"))
+        speed = f"{t['bvhio.readAsBvh'] / t['reslgan.bvh.read']:.1f}x faster (goal >= 6x)"
+        rows.append(("reslgan.bvh.read", n2, f"{mb_sub / t['reslgan.bvh.read']:.1f}", speed))
+        rows.append(("bvhio.readAsHierarchy", n2, f"{mb_sub / t['bvhio.readAsHierarchy']:.2f}", "1.00 (reference)"))
+        for name in ours:
+            speed = t["bvhio.readAsHierarchy"] / t[name]
+            rows.append((name, n2, f"{mb_sub / t[name]:.1f}", f"{speed:.1f}x faster (goal >= 20x)"))
+
+    # 4. writing
+    motions = [bvh.read(path) for path in subset]
+    t = timed(motions, {"dumps": bvh.dumps}, args.reps)
+    mb_out = sum(len(bvh.dumps(m)) for m in motions) / 1e6
+    rows.append(("reslgan.bvh.dumps", f"{len(motions)} ({mb_out:.1f} MB out)", f"{mb_out / t['dumps']:.1f}", "-"))
+
+    widths = [max(len(r[k]) for r in rows + [("what", "files", "MB/s", "ratio")]) for k in range(4)]
+    print(f"shared mocap: {shared}; best of {args.reps} runs per file ({args.bvhio_reps} in the bvhio rows)")
+    for r in [("what", "files", "MB/s", "ratio"), tuple("-" * w for w in widths), *rows]:
+        print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
