@@ -1,0 +1,151 @@
+"""Foot-contact cleanup: pin the feet where the input had them planted, then re-solve the legs.
+
+A network's output slides its feet a little even where the input motion's feet were planted. Here each
+contact segment of the INPUT (``features.foot_contacts``) locks that joint's horizontal position to
+where the output had it at the segment start, blending in and out over a few frames so the pin never
+jumps (given the input as ``reference``, the pin moves as the input's foot did since the segment
+start, so a planted foot keeps its natural roll and a clean input passes through unchanged; without
+it the pin is frozen). The leg then follows by analytic two-bone IK (hip fixed, knee in the plane
+the output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried
+with the ankle and turned towards its own pin. Only the legs move; everything else is the output unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reslgan.skeleton import CANONICAL, CONTACT_JOINTS
+
+_EPS = 1e-9
+#: (hip, knee, ankle, toe) joint indices and the contact columns (ankle, toe) of each leg.
+_LEGS = (
+    (CANONICAL.index("LeftUpLeg"), CANONICAL.index("LeftLeg"), CANONICAL.index("LeftFoot"),
+     CANONICAL.index("LeftToeBase"), 0, 1),
+    (CANONICAL.index("RightUpLeg"), CANONICAL.index("RightLeg"), CANONICAL.index("RightFoot"),
+     CANONICAL.index("RightToeBase"), 2, 3),
+)  # fmt: skip
+assert tuple(leg[k] for leg in _LEGS for k in (2, 3)) == CONTACT_JOINTS
+
+
+def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of contact as ``[(start, stop), ...]`` half-open frame ranges, from a (T,) 0/1 column."""
+    on = np.concatenate([[False], np.asarray(contact) > 0.5, [False]])
+    edges = np.flatnonzero(np.diff(on.astype(np.int8)))
+    return [(int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
+
+
+def pin_targets(
+    positions: np.ndarray, contact: np.ndarray, blend: int, reference: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal pin positions (T, 2) [x, z] and pin weights (T,) in [0, 1] for one joint (T, 3).
+
+    Inside a segment the weight is 1 and the pin is the joint's position at the segment start; it ramps
+    down (smoothstep) over ``blend`` frames either side. Where ramps of two segments overlap, the
+    stronger one wins. With ``reference`` (T, 3), the same joint in the input motion, the pin moves as
+    the reference moved since the segment start: the output foot keeps the input's own small roll and
+    settle during a contact instead of being frozen (a clean input then passes through unchanged).
+    """
+    t = positions.shape[0]
+    pins = np.zeros((t, 2))
+    weights = np.zeros(t)
+    frames = np.arange(t)
+    ref = None if reference is None else np.asarray(reference, dtype=np.float64)[:, [0, 2]]
+    for start, stop in contact_segments(contact):
+        pin = positions[start, [0, 2]] if ref is None else positions[start, [0, 2]] + ref - ref[start]
+        dist = np.maximum(start - frames, frames - (stop - 1)).clip(min=0)  # frames outside [start, stop)
+        ramp = np.clip(1.0 - dist / (blend + 1), 0.0, 1.0)
+        w = ramp * ramp * (3.0 - 2.0 * ramp)
+        stronger = w > weights
+        pins[stronger] = pin if ref is None else pin[stronger]
+        weights[stronger] = w[stronger]
+    return pins, weights
+
+
+def two_bone_ik(
+    hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic two-bone IK, vectorised over frames: new (knee, ankle) (T, 3) reaching for ``target``.
+
+    The thigh and shin keep their per-frame lengths exactly; the knee stays in the plane through the
+    hip-target line that holds the original knee (its bend direction). A target out of reach is pulled
+    onto the reachable shell along the hip-target line.
+    """
+    l1 = np.linalg.norm(knee - hip, axis=-1)
+    l2 = np.linalg.norm(ankle - knee, axis=-1)
+    reach = target - hip
+    d = np.linalg.norm(reach, axis=-1)
+    u = np.where(d[:, None] > _EPS, reach / np.maximum(d, _EPS)[:, None], ankle - hip)
+    u = u / np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), _EPS)
+    d = np.clip(d, np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6)
+    # Knee bend direction: the original knee's offset perpendicular to the hip-target line.
+    bend = knee - hip
+    bend = bend - np.sum(bend * u, axis=-1, keepdims=True) * u
+    norm = np.linalg.norm(bend, axis=-1)
+    fallback = np.cross(u, np.array([1.0, 0.0, 0.0]))  # knee forward (+Z) for a leg pointing down
+    bend = np.where((norm > 1e-6)[:, None], bend / np.maximum(norm, _EPS)[:, None], fallback)
+    bend = bend / np.maximum(np.linalg.norm(bend, axis=-1, keepdims=True), _EPS)
+    along = (l1**2 - l2**2 + d**2) / (2.0 * d)
+    height = np.sqrt(np.maximum(l1**2 - along**2, 0.0))
+    new_knee = hip + along[:, None] * u + height[:, None] * bend
+    new_ankle = hip + d[:, None] * u
+    return new_knee, new_ankle
+
+
+def fix_foot_contacts(
+    positions: np.ndarray,
+    contacts: np.ndarray,
+    fps: float,
+    blend_s: float = 0.1,
+    *,
+    reference: np.ndarray | None = None,
+) -> np.ndarray:
+    """Output positions (T, 21, 3) with the feet pinned during the input's contact segments.
+
+    positions: stylised joint positions (metres, canonical order); contacts: (T, 4) 0/1 for
+    LeftFoot, LeftToeBase, RightFoot, RightToeBase, taken from the INPUT motion (the content's foot
+    plants are what the style keeps). reference: the input's positions (T, 21, 3), optional: pins
+    then follow the input foot's own motion within each contact (see ``pin_targets``); the contact
+    detector's 0.5 m/s threshold lets planted joints of clean captures travel 2-9 cm in a segment
+    (CMU 12_01), which a frozen pin would undo. Vertical positions are left as they are. Bone lengths
+    of every bone are unchanged, frame by frame.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    contacts = np.asarray(contacts)
+    if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3):
+        raise ValueError(f"positions must be (T, {len(CANONICAL)}, 3), got {positions.shape}")
+    if contacts.shape != (positions.shape[0], len(CONTACT_JOINTS)):
+        raise ValueError(f"contacts must be ({positions.shape[0]}, {len(CONTACT_JOINTS)}), got {contacts.shape}")
+    if reference is not None:
+        reference = np.asarray(reference, dtype=np.float64)
+        if reference.shape != positions.shape:
+            raise ValueError(f"reference must be {positions.shape} like positions, got {reference.shape}")
+    blend = max(1, int(round(blend_s * fps)))
+    out = positions.copy()
+    for hip_j, knee_j, ankle_j, toe_j, c_ankle, c_toe in _LEGS:
+        hip, knee, ankle, toe = (positions[:, j] for j in (hip_j, knee_j, ankle_j, toe_j))
+        if not (contacts[:, c_ankle] > 0.5).any() and not (contacts[:, c_toe] > 0.5).any():
+            continue
+        ref_a = None if reference is None else reference[:, ankle_j]
+        ref_t = None if reference is None else reference[:, toe_j]
+        pin_a, w_a = pin_targets(ankle, contacts[:, c_ankle], blend, ref_a)
+        pin_t, w_t = pin_targets(toe, contacts[:, c_toe], blend, ref_t)
+        # Ankle displacement: its own pin, else (heel up, toe down) the toe pin's shift carries the ankle.
+        toe_share = (1.0 - w_a) * w_t
+        shift = np.zeros_like(ankle)
+        shift[:, [0, 2]] = w_a[:, None] * (pin_a - ankle[:, [0, 2]]) + toe_share[:, None] * (pin_t - toe[:, [0, 2]])
+        moved = (w_a > 0) | (w_t > 0)
+        new_knee, new_ankle = two_bone_ik(hip, knee, ankle, ankle + shift)
+        new_knee = np.where(moved[:, None], new_knee, knee)
+        new_ankle = np.where(moved[:, None], new_ankle, ankle)
+        # Toe: carried with the ankle, then turned about it towards its pin (foot length kept).
+        carried = toe + (new_ankle - ankle)
+        wanted = carried.copy()
+        wanted[:, [0, 2]] += w_t[:, None] * (pin_t - carried[:, [0, 2]])
+        foot = toe - ankle
+        length = np.linalg.norm(foot, axis=-1, keepdims=True)
+        direction = wanted - new_ankle
+        dnorm = np.linalg.norm(direction, axis=-1, keepdims=True)
+        direction = np.where(dnorm > _EPS, direction / np.maximum(dnorm, _EPS), foot / np.maximum(length, _EPS))
+        new_toe = np.where(moved[:, None], new_ankle + length * direction, toe)
+        out[:, knee_j], out[:, ankle_j], out[:, toe_j] = new_knee, new_ankle, new_toe
+    return out

@@ -1,0 +1,314 @@
+"""Stylization: a trained Res-LGAN model applied to a whole clip, from BVH in to BVH out.
+
+The path is the data stage's path run forwards and then backwards: read any supported BVH, drop a
+CMU T-pose frame, retarget onto the canonical skeleton at the model's frame rate, encode, G (+ R)
+on the features, integrate the predicted root velocities from the input's own start position and
+heading, optionally pin the feet where the input had them planted, then IK onto the canonical
+skeleton and write BVH. ``stylize_positions`` is the same path for callers that hold canonical
+positions (evaluation, benchmarks), so their numbers come from exactly the motion a user gets in the file.
+
+The network's raw output does not have exactly canonical bone lengths (the reconstruction loss only
+pulls it there); IK fixes them by keeping each bone's direction. The report states both errors.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from reslgan.skeleton import CANONICAL
+
+if TYPE_CHECKING:
+    from reslgan.models import TrainedModel
+    from reslgan.motion import Motion
+    from reslgan.retarget import Retargeted
+
+
+@dataclass
+class StylizeReport:
+    """What ``stylize_file`` did, with the quality figures a user should see."""
+
+    input: str
+    output: str
+    style: str
+    family: str
+    frames: int
+    fps: float
+    seconds: float
+    raw_bone_error_m: float  # max |bone length - canonical| of the decoded network output, before IK
+    export_bone_error_m: float  # the same after IK, FK of the exported clip (~1e-15)
+    skating_input: float  # skating ratio of the (retargeted) input
+    skating_before: float  # skating ratio of the stylised motion before foot cleanup
+    skating_after: float | None = None  # after ``fix_feet`` (None when not asked for)
+    dropped_tpose: bool = False
+    previews: list[str] = field(default_factory=list)
+
+    def summary(self) -> str:
+        """A few lines for the command line."""
+        lines = [
+            f"{self.output}: {self.frames} frames at {self.fps:g} fps, style {self.style!r} "
+            f"(input {self.input}, skeleton {self.family}{', T-pose frame 0 dropped' if self.dropped_tpose else ''})",
+            f"  took {self.seconds:.2f} s; bone-length error raw {self.raw_bone_error_m * 1000:.2f} mm, "
+            f"exported {self.export_bone_error_m * 1000:.2g} mm",
+            f"  foot skating ratio: input {self.skating_input:.3f}, output {self.skating_before:.3f}"
+            + (f", after --fix-feet {self.skating_after:.3f}" if self.skating_after is not None else ""),
+        ]
+        lines += [f"  preview: {p}" for p in self.previews]
+        return "\n".join(lines)
+
+
+@dataclass(eq=False)
+class StylizedClip:
+    """Every stage of one stylised clip, positions (T, 21, 3) metres: what evaluation and the report need.
+
+    ``final`` (what the BVH holds) is FK of ``quats``/``root``, computed on first use: writing the BVH
+    needs only the rotations.
+    """
+
+    input: np.ndarray  # retargeted input positions
+    raw: np.ndarray  # decoded network output (root integrated from the input's start)
+    quats: np.ndarray  # (T, 21, 4) local rotations of the final motion on CANONICAL (from the IK)
+    root: np.ndarray  # (T, 3) root positions of the final motion
+    contacts: np.ndarray | None = None  # (T, 4) foot contacts of the input, when the feet were fixed
+    before_fix: np.ndarray | None = None  # raw on the canonical skeleton before the foot fix (when fixed)
+    _final: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def final(self) -> np.ndarray:
+        """The final positions on the canonical skeleton (feet fixed when asked): exactly the BVH's motion."""
+        if self._final is None:
+            self._final = _fk(self.quats, self.root)
+        return self._final
+
+    @property
+    def projected(self) -> np.ndarray:
+        """raw on the canonical skeleton (IK, then FK), before any foot fix."""
+        return self.final if self.before_fix is None else self.before_fix
+
+    def motion(self, fps: float, source: str = "") -> Motion:
+        """The final motion as a canonical clip (Euler ZYX), ready for ``reslgan.bvh.write``."""
+        from reslgan.motion import from_quaternions
+
+        return from_quaternions(CANONICAL, self.quats, self.root, fps, order="ZYX", source=source)
+
+
+def _fk(quats: np.ndarray, root: np.ndarray) -> np.ndarray:
+    from reslgan.kinematics import forward_kinematics
+
+    translations = np.broadcast_to(CANONICAL.offsets, (*quats.shape[:2], 3)).copy()
+    translations[:, 0] = root
+    return forward_kinematics(CANONICAL, quats, translations)[0]
+
+
+def load_model(model_path: str | os.PathLike) -> TrainedModel:
+    """The trained GAN model file as a ``TrainedModel`` (ValueError naming the file when it is not one)."""
+    from reslgan.models import load_trained
+
+    path = Path(model_path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder, not a reslgan model file")
+    return load_trained(path)
+
+
+def list_styles(model_path: str | os.PathLike) -> list[str]:
+    """Target styles of a trained model, in its embedding order."""
+    return list(load_model(model_path).styles)
+
+
+def _check_style(model: TrainedModel, style: str) -> None:
+    if style not in model.styles:
+        raise ValueError(f"unknown style {style!r}; this model knows: {', '.join(model.styles)}")
+
+
+@contextmanager
+def torch_threads(threads: int | None) -> Iterator[None]:
+    """Run the block with ``threads`` torch intra-op threads (None: leave the setting), then restore it.
+
+    Why: one clip is a batch of one; its LSTM steps are too small to split across threads, and on a
+    busy machine OpenMP workers that spin while waiting make them ~10x slower (bench/stylize.py).
+    """
+    if threads is None:
+        yield
+        return
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(threads))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def stylize_features(
+    model: TrainedModel, features: np.ndarray, style: str, *, threads: int | None = None
+) -> np.ndarray:
+    """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R unless no_refine)."""
+    _check_style(model, style)
+    with torch_threads(threads):
+        out = model.stylize(np.asarray(features, dtype=np.float64), style)
+    return np.asarray(out, dtype=np.float64)
+
+
+def bone_length_error(positions: np.ndarray) -> float:
+    """Max |bone length - canonical bone length| (m) over frames and bones."""
+    from reslgan.features import bone_lengths
+
+    return float(np.abs(bone_lengths(positions) - CANONICAL.bone_lengths()[1:]).max())
+
+
+def canonical_projection(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions on the canonical skeleton (FK of the IK solution: bone directions kept, lengths exact),
+    with the IK's local rotations (T, 21, 4) and root positions (T, 3)."""
+    from reslgan.kinematics import inverse_kinematics
+
+    quats, root = inverse_kinematics(positions)
+    return _fk(quats, root), quats, root
+
+
+def canonical_positions(positions: np.ndarray) -> np.ndarray:
+    """Positions projected onto the canonical skeleton: FK of the IK solution (bone directions kept)."""
+    return canonical_projection(positions)[0]
+
+
+def stylize_clip(
+    model: TrainedModel,
+    positions: np.ndarray,
+    fps: float,
+    style: str,
+    *,
+    fix_feet: bool = False,
+    threads: int | None = None,
+) -> StylizedClip:
+    """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip``.
+
+    With ``fix_feet`` the feet are pinned during the input's contacts (``reslgan.footfix``, pins following
+    the input foot) after projecting onto the canonical skeleton, so the fix's exact bone lengths are
+    the canonical ones and the second IK reproduces it exactly.
+    """
+    from reslgan import features, footfix
+    from reslgan.kinematics import inverse_kinematics
+
+    _check_style(model, style)
+    positions = np.asarray(positions, dtype=np.float64)
+    if abs(float(fps) - float(model.fps)) > 1e-6 * float(model.fps):
+        raise ValueError(f"the model runs at {model.fps:g} fps; resample the clip first (got {fps:g} fps)")
+    if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3) or positions.shape[0] < 2:
+        raise ValueError(f"positions must be (T >= 2, {len(CANONICAL)}, 3), got {positions.shape}")
+    feats = features.encode(positions, fps)
+    start = features.root_start(positions, fps)
+    raw = features.decode(stylize_features(model, feats, style, threads=threads), fps, start)
+    if not np.isfinite(raw).all():
+        raise ValueError("the model produced NaN or infinite values; the model file may be broken")
+    if not fix_feet:
+        quats, root = inverse_kinematics(raw)
+        return StylizedClip(positions, raw, quats, root)
+    projected = canonical_projection(raw)[0]
+    contacts = features.foot_contacts(positions, fps)
+    fixed = footfix.fix_foot_contacts(projected, contacts, fps, reference=positions)
+    final, quats, root = canonical_projection(fixed)
+    return StylizedClip(positions, raw, quats, root, contacts, projected, final)
+
+
+def stylize_positions(
+    model: TrainedModel,
+    positions: np.ndarray,
+    fps: float,
+    style: str,
+    *,
+    fix_feet: bool = False,
+    canonical: bool = True,
+) -> np.ndarray:
+    """Stylised positions (T, 21, 3) of canonical input positions at the model's ``fps``.
+
+    ``canonical=True`` (default): on the canonical skeleton, exactly what ``stylize_file`` exports;
+    ``False``: the decoded network output as it is (bone lengths not fixed; ``fix_feet`` ignored).
+    """
+    clip = stylize_clip(model, positions, fps, style, fix_feet=fix_feet and canonical)
+    return clip.final if canonical else clip.raw
+
+
+def read_input(
+    in_bvh: str | os.PathLike, fps: float, *, skeleton: str | os.PathLike = "auto", fps_in: float | None = None
+) -> tuple[Retargeted, bool]:
+    """Read and retarget a BVH at ``fps`` (T-pose frame 0 dropped); returns (Retargeted, dropped_tpose)."""
+    from reslgan import bvh, retarget
+
+    motion = bvh.read(in_bvh)
+    cleaned = retarget.drop_tpose_frame(motion)
+    result = retarget.retarget(cleaned, skeleton=skeleton, fps=fps, fps_in=fps_in)
+    if len(result.positions) < 2:
+        raise ValueError(f"{in_bvh}: only {len(result.positions)} frame(s) at {fps:g} fps; need at least 2")
+    return result, cleaned.n_frames != motion.n_frames
+
+
+def stylize_file(
+    model_path: str | os.PathLike,
+    style: str,
+    in_bvh: str | os.PathLike,
+    out_bvh: str | os.PathLike,
+    *,
+    skeleton: str | os.PathLike = "auto",
+    fps: float | None = None,
+    fps_in: float | None = None,
+    fix_feet: bool = False,
+    preview: str | os.PathLike | None = None,
+    model: TrainedModel | None = None,
+    threads: int | None = 1,
+) -> StylizeReport:
+    """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
+
+    skeleton: 'auto', a family name or a joint-map YAML (as in the data stage). fps: the output's frame
+    rate (default the model's; the model itself always runs at its training rate). fps_in: the input's
+    true capture rate when its Frame Time is wrong (CMU trials captured at 60 fps whose BVH says 120).
+    preview: also write a side-by-side GIF (input | output). ``model``: an already loaded model (then
+    ``model_path`` is only named in messages). threads: torch threads while the networks run (see
+    ``torch_threads``; 1 is the fastest for one clip, None keeps torch's setting). Raises BVHError for
+    an unreadable BVH, RetargetError for an unknown skeleton, ValueError for an unknown style or a file
+    that is not a model.
+    """
+    from reslgan import bvh, features
+    from reslgan.kinematics import motion_positions, resample
+    from reslgan.motion import from_quaternions
+
+    t0 = time.perf_counter()
+    model = load_model(model_path) if model is None else model
+    _check_style(model, style)  # fail before reading the BVH
+    if preview is not None:
+        from reslgan.preview import preview_targets
+
+        preview_targets(preview)  # an unwritable preview path fails before any work
+    in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
+    target, dropped = read_input(in_bvh, model.fps, skeleton=skeleton, fps_in=fps_in)
+    clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
+
+    motion = clip.motion(model.fps, source=str(in_bvh))
+    out_fps = float(fps or model.fps)
+    if abs(out_fps - model.fps) > 1e-6 * out_fps:
+        quats, root = resample(clip.quats, clip.root, model.fps, out_fps)
+        motion = from_quaternions(CANONICAL, quats, root, out_fps, order="ZYX", source=str(in_bvh))
+    exported = motion_positions(motion)
+    out_bvh.parent.mkdir(parents=True, exist_ok=True)
+    bvh.write(motion, out_bvh)
+
+    previews: list[str] = []
+    if preview is not None:
+        from reslgan.preview import write_preview
+
+        written = write_preview(clip.input, clip.final, model.fps, preview, title=f"{in_bvh.name} -> {style}")
+        previews = [str(p) for p in written]
+    return StylizeReport(
+        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, frames=motion.n_frames,
+        fps=out_fps, seconds=time.perf_counter() - t0, raw_bone_error_m=bone_length_error(clip.raw),
+        export_bone_error_m=bone_length_error(exported), skating_input=features.skating(clip.input, model.fps)[0],
+        skating_before=features.skating(clip.projected, model.fps)[0],
+        skating_after=features.skating(clip.final, model.fps)[0] if fix_feet else None, dropped_tpose=dropped,
+        previews=previews,
+    )  # fmt: skip

@@ -1,0 +1,290 @@
+"""Stylization end to end on real BVH files, its error messages, the foot-contact fix and the preview."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from reslgan import bvh, features, footfix, stylize
+from reslgan.kinematics import motion_positions
+from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
+
+FPS = 60.0
+CMU_WALK = "cmu/mb2010/12_01.bvh"
+BANDAI_WALK = "styled/bandai1/dataset-1_walk_normal_001.bvh"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """Batch-1 LSTMs gain nothing from threads, and on a busy 2-core box OpenMP spinning makes them 10x slower."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
+    """A real (ci-sized) Res-LGAN trained here: refine pretraining + GAN on windows of three real clips."""
+    from reslgan import dataset
+    from reslgan.clips import write_store
+    from reslgan.shards import write_shards
+    from reslgan.train.gan import train_gan
+    from reslgan.train.refine import pretrain_refine
+
+    root = tmp_path_factory.mktemp("tiny_model")
+    rows = [
+        {"clip": "neutral", "path": str(shared_mocap / CMU_WALK), "action": "walk", "style": "neutral"},
+        {"clip": "tired", "path": str(shared_mocap / "styled/bandai1/dataset-1_walk_tired_001.bvh"),
+         "action": "walk", "style": "tired"},
+        {"clip": "old", "path": str(shared_mocap / "styled/bandai1/dataset-1_walk_old_001.bvh"),
+         "action": "walk", "style": "old"},
+    ]  # fmt: skip
+    write_store([dataset.prepare_clip(row, FPS) for row in rows], root / "store.h5")
+    write_shards([root / "store.h5"], root / "shards", window=60, stride=30, val_fraction=0.0, test_fraction=0.0)
+    index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
+    cfg = {"preset": "ci"}
+    pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
+    train_gan(index, stats, root / "refine.pt", root / "gan.pt", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
+    return root / "gan.pt"
+
+
+def _untrained_model_file(path: Path, styles: list[str]) -> Path:
+    """A model file in the exact format of ``reslgan.models`` (untrained weights), without shared data."""
+    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
+
+    torch.manual_seed(0)
+    gen_cfg, ref_cfg = GeneratorConfig(enc_hidden=16, hidden=16), RefineConfig(channels=(8, 8))
+    meta = {"styles": styles, "neutral": "neutral", "mean": [0.0] * 66, "std": [1.0] * 66,
+            "generator_config": gen_cfg.to_dict(), "refine_config": ref_cfg.to_dict(), "variant": "full",
+            "fps": FPS, "refine_window": 32, "refine_hop": 16}  # fmt: skip
+    save_trained(path, Generator(len(styles), gen_cfg), RefineNet(ref_cfg), meta)
+    return path
+
+
+# ------------------------------------------------------------------------------------------ stylize_file
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("relpath", [CMU_WALK, BANDAI_WALK])
+def test_stylize_file_writes_canonical_bvh(tiny_model: Path, shared_mocap: Path, tmp_path: Path, relpath: str) -> None:
+    model = stylize.load_model(tiny_model)
+    src = shared_mocap / relpath
+    out = tmp_path / "out" / "styled.bvh"
+    report = stylize.stylize_file(tiny_model, "tired", src, out, fix_feet=True, model=model)
+
+    target, dropped = stylize.read_input(src, FPS)
+    assert dropped == relpath.startswith("cmu/")  # Hahne's CMU release has a T-pose frame 0, Bandai has none
+    motion = bvh.read(out)
+    assert motion.skeleton.names == CANONICAL_NAMES
+    assert motion.n_frames == report.frames == len(target.positions)
+    assert motion.fps == pytest.approx(FPS, rel=1e-5)
+    # Read back and FK: canonical bone lengths, and exactly the motion stylize_positions gives (evaluation's path).
+    read_back = motion_positions(motion)
+    np.testing.assert_allclose(features.bone_lengths(read_back), np.broadcast_to(CANONICAL.bone_lengths()[1:],
+                               (motion.n_frames, 20)), atol=1e-6)  # fmt: skip
+    expected = stylize.stylize_positions(model, target.positions, FPS, "tired", fix_feet=True)
+    assert np.abs(read_back - expected).max() < 1e-3
+    # Report: raw output has real bone errors (a 10-step model), the export none; skating figures are ratios.
+    assert report.raw_bone_error_m > 1e-4
+    assert report.export_bone_error_m < 1e-9
+    assert report.frames == len(expected) and report.fps == FPS and report.seconds > 0
+    assert 0.0 <= report.skating_after <= 1.0 and 0.0 <= report.skating_before <= 1.0
+    assert "tired" in report.summary() and str(out) in report.summary()
+
+
+@pytest.mark.shared
+def test_styles_differ_and_output_rate(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
+    model = stylize.load_model(tiny_model)
+    assert stylize.list_styles(tiny_model) == ["old", "tired"]
+    target, _ = stylize.read_input(shared_mocap / CMU_WALK, FPS)
+    tired = stylize.stylize_positions(model, target.positions, FPS, "tired")
+    old = stylize.stylize_positions(model, target.positions, FPS, "old")
+    assert tired.shape == old.shape == target.positions.shape
+    assert np.abs(tired - old).max() > 1e-3  # metres: the style embedding changes the output
+    # The root starts where the input's does (decode from the input's root start).
+    np.testing.assert_allclose(tired[0, 0, [0, 2]], target.positions[0, 0, [0, 2]], atol=0.05)
+    raw = stylize.stylize_positions(model, target.positions, FPS, "tired", canonical=False)
+    assert stylize.bone_length_error(raw) > stylize.bone_length_error(tired) + 1e-4
+    # fps: the output's rate (the model itself runs at 60)
+    report = stylize.stylize_file(tiny_model, "old", shared_mocap / CMU_WALK, tmp_path / "o30.bvh", fps=30.0,
+                                  model=model)  # fmt: skip
+    assert report.frames == bvh.read(tmp_path / "o30.bvh").n_frames == (len(target.positions) - 1) // 2 + 1
+
+
+@pytest.mark.shared
+def test_preview_gif(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
+    from PIL import Image
+
+    report = stylize.stylize_file(tiny_model, "old", shared_mocap / CMU_WALK, tmp_path / "o.bvh",
+                                  preview=tmp_path / "o.gif")  # fmt: skip
+    assert report.previews[0] == str(tmp_path / "o.gif")
+    with Image.open(tmp_path / "o.gif") as gif:
+        assert gif.n_frames == int(np.ceil(report.frames / 4))  # 60 fps shown at 15 fps
+        assert gif.size[0] > gif.size[1] > 200
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files left
+
+
+# -------------------------------------------------------------------------------------------- bad inputs
+
+
+def test_unknown_style_lists_known_styles(tmp_path: Path) -> None:
+    model = _untrained_model_file(tmp_path / "m.pt", ["old", "tired"])
+    assert stylize.list_styles(model) == ["old", "tired"]
+    with pytest.raises(ValueError, match=r"unknown style 'zombie'.*old, tired"):
+        stylize.stylize_file(model, "zombie", tmp_path / "missing.bvh", tmp_path / "o.bvh")  # style checked first
+
+
+def test_stylize_features_restores_threads(tmp_path: Path) -> None:
+    model = stylize.load_model(_untrained_model_file(tmp_path / "m.pt", ["old", "tired"]))
+    feats = np.random.default_rng(0).normal(size=(50, 66))
+    torch.set_num_threads(2)
+    try:
+        out = stylize.stylize_features(model, feats, "tired", threads=1)
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(1)
+    assert out.shape == (50, 66) and out.dtype == np.float64 and np.isfinite(out).all()
+    assert np.abs(out - stylize.stylize_features(model, feats, "old")).max() > 1e-6
+    with pytest.raises(ValueError, match="unknown style 'happy'"):
+        stylize.stylize_features(model, feats, "happy")
+
+
+def test_not_a_model_file(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.pt"
+    junk.write_text("this is not a model\n")
+    with pytest.raises(ValueError, match=r"junk\.pt.*model file"):
+        stylize.list_styles(junk)
+    with pytest.raises(ValueError, match="is a folder"):
+        stylize.stylize_file(tmp_path, "old", tmp_path / "x.bvh", tmp_path / "o.bvh")
+    from reslgan.models import RefineConfig, RefineNet, save_refine
+
+    save_refine(tmp_path / "refine.pt", RefineNet(RefineConfig(channels=(8,))), {})
+    with pytest.raises(ValueError, match=r"refine\.pt.*reslgan-gan-v1"):
+        stylize.list_styles(tmp_path / "refine.pt")
+
+
+def test_bad_preview_path_fails_before_any_work(tmp_path: Path) -> None:
+    from reslgan.preview import write_preview
+
+    model = _untrained_model_file(tmp_path / "m.pt", ["old"])
+    with pytest.raises(ValueError, match=r"o\.png: preview must end in \.gif or \.mp4"):
+        stylize.stylize_file(model, "old", tmp_path / "missing.bvh", tmp_path / "o.bvh", preview=tmp_path / "o.png")
+    still = np.zeros((3, 21, 3))
+    with pytest.raises(ValueError, match="output positions must be"):
+        write_preview(still, still[:, :20], FPS, tmp_path / "p.gif")
+    with pytest.raises(ValueError, match="NaN"):
+        write_preview(still, still * np.nan, FPS, tmp_path / "p.gif")
+    assert not list(tmp_path.glob("*.gif"))
+
+
+def test_broken_bvh_raises_bvherror(tmp_path: Path) -> None:
+    model = _untrained_model_file(tmp_path / "m.pt", ["old"])
+    broken = tmp_path / "broken.bvh"
+    broken.write_text("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0\n")
+    with pytest.raises(bvh.BVHError) as info:
+        stylize.stylize_file(model, "old", broken, tmp_path / "o.bvh")
+    assert info.value.path == str(broken)
+    assert not (tmp_path / "o.bvh").exists()
+
+
+# ------------------------------------------------------------------------------------------- foot fix
+
+
+def _standing_sway(t_frames: int = 240) -> np.ndarray:
+    """Canonical positions of a person standing still (knees a little bent, feet flat) swaying the arms."""
+    from scipy.spatial.transform import Rotation
+
+    from reslgan.kinematics import forward_kinematics
+
+    t = np.arange(t_frames) / FPS
+    quats = np.tile([0.0, 0.0, 0.0, 1.0], (t_frames, 21, 1))
+    for hip, knee, ankle in ((1, 2, 3), (5, 6, 7)):
+        quats[:, hip] = Rotation.from_euler("x", np.full((t_frames, 1), -20.0), degrees=True).as_quat()
+        quats[:, knee] = Rotation.from_euler("x", np.full((t_frames, 1), 40.0), degrees=True).as_quat()
+        quats[:, ankle] = Rotation.from_euler("x", np.full((t_frames, 1), -20.0), degrees=True).as_quat()
+    quats[:, 13] = Rotation.from_euler("z", (-60 + 20 * np.sin(2 * np.pi * t))[:, None], degrees=True).as_quat()
+    trans = np.broadcast_to(CANONICAL.offsets, (t_frames, 21, 3)).copy()
+    pos, _ = forward_kinematics(CANONICAL, quats, trans)
+    pos[..., 1] -= pos[:, [4, 8], 1].min()  # toes on the floor
+    return pos
+
+
+def _slide(positions: np.ndarray, amplitude: float = 0.04, hz: float = 3.0) -> np.ndarray:
+    """The whole body slid back and forth along x (what a skating network output looks like)."""
+    t = np.arange(len(positions)) / FPS
+    out = positions.copy()
+    out[..., 0] += amplitude * np.sin(2 * np.pi * hz * t)[:, None]
+    return out
+
+
+def test_two_bone_ik_reaches_and_keeps_lengths() -> None:
+    rng = np.random.default_rng(0)
+    hip = rng.normal(size=(50, 3))
+    knee = hip + [0.0, -0.35, 0.2]
+    ankle = knee + [0.0, -0.35, -0.2]  # 0.70 m from the hip, reach 0.806 m
+    target = ankle + rng.uniform(-0.05, 0.05, size=(50, 3))
+    new_knee, new_ankle = footfix.two_bone_ik(hip, knee, ankle, target)
+    np.testing.assert_allclose(new_ankle, target, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(new_knee - hip, axis=1), np.linalg.norm(knee - hip, axis=1), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(new_ankle - new_knee, axis=1), np.linalg.norm(ankle - knee, axis=1),
+                               atol=1e-12)  # fmt: skip
+    # knee keeps bending forward (+z side of the hip-ankle line)
+    assert np.all((new_knee - 0.5 * (hip + new_ankle))[:, 2] > 0)
+    # out of reach: the leg straightens towards the target, lengths still exact
+    far_knee, far_ankle = footfix.two_bone_ik(hip, knee, ankle, hip + [0.0, -2.0, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(far_ankle - hip, axis=1), 2 * np.linalg.norm([0.35, 0.2]), atol=1e-5)
+    np.testing.assert_allclose(far_ankle[:, [0, 2]], hip[:, [0, 2]], atol=1e-9)
+
+
+def test_fix_foot_contacts_on_constructed_skating() -> None:
+    clean = _standing_sway()
+    contacts = features.foot_contacts(clean, FPS)
+    assert contacts.mean() > 0.9  # standing: feet planted throughout
+    sliding = _slide(clean)
+    before = features.skating(sliding, FPS)[0]
+    fixed = footfix.fix_foot_contacts(sliding, contacts, FPS)
+    after = features.skating(fixed, FPS)[0]
+    assert before > 0.5 and after < 0.05
+    np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(sliding), atol=1e-9)
+    moved = [2, 3, 4, 6, 7, 8]  # knees, ankles, toes; hip joints and everything above stay
+    others = [j for j in range(21) if j not in moved]
+    np.testing.assert_array_equal(fixed[:, others], sliding[:, others])
+    # the planted toes stay within a millimetre of where they started
+    assert np.abs(fixed[:, [4, 8]][:, :, [0, 2]] - fixed[:1, [4, 8]][:, :, [0, 2]]).max() < 1e-3
+
+
+@pytest.mark.shared
+def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
+    target, _ = stylize.read_input(shared_mocap / CMU_WALK, FPS)
+    clean = target.positions
+    sliding = _slide(clean)
+    contacts = features.foot_contacts(clean, FPS)
+    fixed = footfix.fix_foot_contacts(sliding, contacts, FPS)
+    before, after = features.skating(sliding, FPS)[0], features.skating(fixed, FPS)[0]
+    assert after < 0.6 * before
+    np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(sliding), atol=1e-9)
+    # With the input as reference the pins follow the input foot: the slide goes, a clean clip stays as it is
+    # (a frozen pin would move it by centimetres: planted joints travel 2-9 cm within detected contacts).
+    following = footfix.fix_foot_contacts(sliding, contacts, FPS, reference=clean)
+    assert features.skating(following, FPS)[0] < 0.6 * before
+    assert np.abs(footfix.fix_foot_contacts(clean, contacts, FPS, reference=clean) - clean).max() < 2e-3
+    assert np.abs(footfix.fix_foot_contacts(clean, contacts, FPS) - clean).max() > 0.02
+
+    class SlidingModel:
+        """A stand-in 'network' whose output is the input slid back and forth: stylize_clip's fix_feet path."""
+
+        styles, fps = ["slide"], FPS
+
+        def stylize(self, feats: np.ndarray, style: str) -> np.ndarray:
+            return features.encode(_slide(features.decode(feats, FPS)), FPS)
+
+    clip = stylize.stylize_clip(SlidingModel(), clean, FPS, "slide", fix_feet=True)
+    assert features.skating(clip.final, FPS)[0] < 0.6 * features.skating(clip.projected, FPS)[0]
+    assert stylize.bone_length_error(clip.final) < 1e-9
+    np.testing.assert_allclose(motion_positions(clip.motion(FPS)), clip.final, atol=1e-9)
+    with pytest.raises(ValueError, match="runs at 60 fps"):
+        stylize.stylize_clip(SlidingModel(), clean, 30.0, "slide")
