@@ -81,9 +81,13 @@ split:
   val: 0.1
   test: 0.15
 
-model: {}
-refine:
-  mem_mb: 2000
-gan:
-  mem_mb: 2000
+
+# training (reslgan.train; every key is documented in docs/training_config.md). The preset gives all values;
+# any key set here overrides one of them (e.g. gan: {max_steps: 3000}). default: CPU, <= 30 min on 2 cores.
+train:
+  preset: default
+resources:
+  refine_mem_mb: 2000
+  gan_mem_mb: 2000       # fits a 4 GB GTX card with the default preset
+
 evaluate: {}

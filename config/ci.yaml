@@ -11,3 +11,5 @@ windows:
 split:
   val: 0.2
   test: 0.25
+train:
+  preset: ci

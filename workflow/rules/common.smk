@@ -25,6 +25,6 @@ wildcard_constraints:
     variant="|".join(VARIANTS),
 
 
-def gpu_resources(stage):
-    """Resources of a training rule: one GPU when the machine has one (see README), memory from config."""
-    return {"gpu": int(config["gpu"]), "mem_mb": int(config[stage]["mem_mb"])}
+def gpu_resources(mem_key):
+    """Resources of a training rule: ``gpu`` GPUs (config) and memory (config resources.<mem_key>)."""
+    return {"gpu": int(config["gpu"]), "mem_mb": int(config["resources"][mem_key])}

@@ -10,11 +10,11 @@ rule pretrain_refine:
         log_csv=results_path("models/refine.log.csv"),
         curve=results_path("models/refine_curve.png"),
     params:
-        cfg={"model": config["model"], **config["refine"]},
+        cfg={**config["train"], "fps": config["fps"]},
         seed=config["seed"],
     threads: 2
     resources:
-        **gpu_resources("refine"),
+        **gpu_resources("refine_mem_mb"),
     log:
         "logs/pretrain_refine.log",
     benchmark:
@@ -33,11 +33,11 @@ rule train_gan:
         log_csv=results_path("models/gan_{variant}.log.csv"),
         curve=results_path("models/gan_{variant}_curve.png"),
     params:
-        cfg={"model": config["model"], **config["gan"]},
+        cfg={**config["train"], "fps": config["fps"]},
         seed=config["seed"],
     threads: 1
     resources:
-        **gpu_resources("gan"),
+        **gpu_resources("gan_mem_mb"),
     log:
         "logs/train_gan_{variant}.log",
     benchmark:

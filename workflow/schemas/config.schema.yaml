@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: reslgan workflow configuration (config.yaml plus overlays in config/)
 type: object
 required: [seed, data_dir, results_dir, fps, on_bad_input, data_jobs, gpu, variants, source, windows, split,
-           model, refine, gan, evaluate]
+           train, resources, evaluate]
 properties:
   seed: {type: integer, minimum: 0}
   data_dir: {type: string}
@@ -65,7 +65,15 @@ properties:
     properties:
       val: {type: number, minimum: 0, maximum: 0.5}
       test: {type: number, minimum: 0, maximum: 0.5}
-  model: {type: object}
-  refine: {type: object, required: [mem_mb]}
-  gan: {type: object, required: [mem_mb]}
+  train:
+    type: object
+    description: training config; keys and presets in docs/training_config.md (checked by reslgan.train)
+    properties:
+      preset: {enum: [default, paper, ci]}
+  resources:
+    type: object
+    required: [refine_mem_mb, gan_mem_mb]
+    properties:
+      refine_mem_mb: {type: integer, minimum: 100}
+      gan_mem_mb: {type: integer, minimum: 100}
   evaluate: {type: object}

@@ -9,5 +9,5 @@ with log_to(snakemake.log[0]):  # noqa: F821
     pretrain_refine(
         shards / "index.parquet", shards / "stats.npz", snakemake.output.model,  # noqa: F821
         snakemake.output.log_csv, snakemake.output.curve, snakemake.params.cfg,  # noqa: F821
-        seed=snakemake.params.seed, device="auto" if snakemake.resources.gpu else "cpu",  # noqa: F821
+        seed=snakemake.params.seed, device="auto" if snakemake.resources.gpu else "cpu", threads=snakemake.threads,  # noqa: F821
     )

@@ -10,5 +10,5 @@ with log_to(snakemake.log[0]):  # noqa: F821
         shards / "index.parquet", shards / "stats.npz", snakemake.input.refine,  # noqa: F821
         snakemake.output.model, snakemake.output.log_csv, snakemake.output.curve,  # noqa: F821
         snakemake.params.cfg, variant=snakemake.wildcards.variant, seed=snakemake.params.seed,  # noqa: F821
-        device="auto" if snakemake.resources.gpu else "cpu",  # noqa: F821
+        device="auto" if snakemake.resources.gpu else "cpu", threads=snakemake.threads,  # noqa: F821
     )

@@ -1,0 +1,129 @@
+"""Batches for training, drawn from the shards as pure functions of (seed, step).
+
+All train windows are loaded once, normalised, and kept as one tensor on the training device (a
+few thousand 120x66 windows are tens of MB), so a batch is one ``index_select`` and data waiting is
+negligible. The batch order of a step depends only on the seed, the epoch and the step within it,
+never on RNG state carried between steps: a resumed run sees exactly the batches the
+uninterrupted one would have.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from reslgan.shards import load_stats, load_windows
+
+#: Independent random streams of one run (mixed into the seed so they never coincide).
+_STREAM_REFINE, _STREAM_NEUTRAL, _STREAM_STYLE = 11, 12, 13
+
+
+@dataclass
+class WindowSet:
+    """Normalised windows of one split and their style labels."""
+
+    windows: torch.Tensor  # (N, W, 66) float32, normalised, on the training device
+    styles: np.ndarray  # (N,) str
+    mean: np.ndarray  # (66,) float32
+    std: np.ndarray  # (66,) float32
+
+    @property
+    def n(self) -> int:
+        return int(self.windows.shape[0])
+
+    @property
+    def window(self) -> int:
+        return int(self.windows.shape[1])
+
+
+def load_window_set(index_path: Path, stats_path: Path, split: str, device: torch.device) -> WindowSet:
+    """Windows of ``split`` normalised with the stats file's mean/std."""
+    windows, columns = load_windows(Path(index_path), split=split)
+    mean, std = load_stats(Path(stats_path))
+    if windows.shape[0] and windows.shape[-1] != mean.shape[0]:
+        raise ValueError(f"{index_path}: windows have {windows.shape[-1]} features, {stats_path} has {mean.shape[0]}")
+    norm = (windows - mean) / std if windows.shape[0] else windows
+    styles = np.asarray(columns.get("style", np.zeros(0)), dtype=str)
+    return WindowSet(torch.from_numpy(np.ascontiguousarray(norm, np.float32)).to(device), styles, mean, std)
+
+
+def epoch_permutation(seed: int, epoch: int, n: int, stream: int) -> np.ndarray:
+    """Order of ``n`` items in ``epoch``: a pure function of (seed, epoch, stream)."""
+    return np.random.default_rng([seed, stream, epoch]).permutation(n)
+
+
+class RefineBatches:
+    """Minibatches over all train windows; one epoch = one pass in a fresh order."""
+
+    def __init__(self, data: WindowSet, batch_size: int, seed: int) -> None:
+        if data.n == 0:
+            raise ValueError("no train windows to pretrain the refine net on")
+        self.data, self.seed = data, seed
+        self.batch_size = min(batch_size, data.n)
+        self.steps_per_epoch = int(np.ceil(data.n / self.batch_size))
+        self._epoch, self._perm = -1, np.zeros(0, np.int64)
+
+    def batch(self, step: int) -> tuple[int, torch.Tensor]:
+        """(epoch, windows (B, W, 66)) of 0-based ``step``."""
+        epoch, k = divmod(step, self.steps_per_epoch)
+        if epoch != self._epoch:
+            self._epoch, self._perm = epoch, epoch_permutation(self.seed, epoch, self.data.n, _STREAM_REFINE)
+        idx = self._perm[k * self.batch_size : (k + 1) * self.batch_size]
+        return epoch, self.data.windows[torch.from_numpy(idx).to(self.data.windows.device)]
+
+
+@dataclass
+class GanBatch:
+    epoch: int
+    neutral: torch.Tensor  # (B, W, 66) input I
+    style: torch.Tensor  # (B,) long target style ids
+    real: list[torch.Tensor]  # d_steps x (B, W, 66): real windows of the matching styles, one set per D update
+
+
+class GanBatches:
+    """Neutral inputs in epoch order, a random target style for each, and real windows of that style.
+
+    One epoch is one pass over the neutral train windows. Target styles are drawn uniformly per
+    sample (not by window count) so rare styles get as many updates as common ones.
+    """
+
+    def __init__(
+        self, data: WindowSet, neutral: str, target_styles: list[str], batch_size: int, d_steps: int, seed: int
+    ) -> None:
+        self.data, self.seed, self.d_steps = data, seed, d_steps
+        self.neutral_idx = np.flatnonzero(data.styles == neutral)
+        if len(self.neutral_idx) == 0:
+            raise ValueError(f"no train windows of the neutral style {neutral!r} (styles: {sorted(set(data.styles))})")
+        self.pools = [np.flatnonzero(data.styles == s) for s in target_styles]
+        self.batch_size = min(batch_size, len(self.neutral_idx))
+        self.steps_per_epoch = int(np.ceil(len(self.neutral_idx) / self.batch_size))
+        self._epoch, self._perm = -1, np.zeros(0, np.int64)
+
+    def _take(self, idx: np.ndarray) -> torch.Tensor:
+        return self.data.windows[torch.from_numpy(idx).to(self.data.windows.device)]
+
+    def batch(self, step: int) -> GanBatch:
+        epoch, k = divmod(step, self.steps_per_epoch)
+        if epoch != self._epoch:
+            perm = epoch_permutation(self.seed, epoch, len(self.neutral_idx), _STREAM_NEUTRAL)
+            self._epoch, self._perm = epoch, self.neutral_idx[perm]
+        idx = self._perm[k * self.batch_size : (k + 1) * self.batch_size]
+        rng = np.random.default_rng([self.seed, _STREAM_STYLE, step])
+        style = rng.integers(len(self.pools), size=len(idx))
+        real = []
+        for _ in range(self.d_steps):
+            picks = np.array([self.pools[s][rng.integers(len(self.pools[s]))] for s in style], dtype=np.int64)
+            real.append(self._take(picks))
+        style_t = torch.from_numpy(style.astype(np.int64)).to(self.data.windows.device)
+        return GanBatch(epoch, self._take(idx), style_t, real)
+
+
+def target_styles(styles: np.ndarray, neutral: str, min_windows: int) -> tuple[list[str], dict[str, int]]:
+    """Non-neutral styles with at least ``min_windows`` train windows (sorted), and every style's count."""
+    names, counts = np.unique(styles, return_counts=True)
+    count = {str(n): int(c) for n, c in zip(names, counts, strict=True)}
+    targets = sorted(s for s, c in count.items() if s != neutral and s and c >= min_windows)
+    return targets, count
