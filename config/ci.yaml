@@ -13,3 +13,9 @@ split:
   test: 0.25
 train:
   preset: ci
+evaluate:
+  classifier_steps_per_epoch: 30
+  gram_iterations: 20
+  gram_max_clips: 2
+  sample_gif_styles: 1
+  gif_seconds: 2.0

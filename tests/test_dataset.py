@@ -131,7 +131,8 @@ def test_catalog_errors_name_file_and_line(tmp_path: Path) -> None:
 
 
 def test_clip_ids_are_stable() -> None:
-    assert dataset.clip_id("styled/bandai1/dataset-1_walk_normal_001.bvh") == "styled__bandai1__dataset-1_walk_normal_001"
+    name = dataset.clip_id("styled/bandai1/dataset-1_walk_normal_001.bvh")
+    assert name == "styled__bandai1__dataset-1_walk_normal_001"
     assert dataset.clip_id("a b/c.BVH") == "a__b__c"
 
 

@@ -1,0 +1,220 @@
+"""Evaluation figures (matplotlib Agg, PNG): the paper's Figs. 5-7, training curves and metric bars.
+
+Every function draws one figure into a fresh ``Figure`` (no pyplot state, safe in parallel jobs) and
+writes it atomically; each returns the path written.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from reslgan.atomic import atomic_output
+from reslgan.skeleton import CANONICAL
+
+#: Joints of Fig. 5 (the paper plots the trunk: hips, spine, neck and head).
+TRUNK_JOINTS = ("Hips", "Spine", "Neck1", "Head")
+#: Fixed colours per method so every figure reads the same.
+METHOD_COLOURS = {
+    "input": "#000000", "real": "#000000", "reslgan": "#d62728", "no_recon": "#ff7f0e", "no_refine": "#9467bd",
+    "identity": "#7f7f7f", "gram": "#2ca02c",
+}  # fmt: skip
+
+
+def _colour(method: str, k: int) -> str:
+    return METHOD_COLOURS.get(method, f"C{k % 10}")
+
+
+def _num(value: object) -> float:
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path = Path(path)
+    FigureCanvasAgg(fig)
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=100)
+    return path
+
+
+def time_domain(
+    path: Path, fps: float, input_features: np.ndarray, outputs: Mapping[str, np.ndarray], title: str = ""
+) -> Path:
+    """Fig. 5: local height (y) and forward offset (z) of hips, spine, neck and head over time.
+
+    ``input_features`` is the neutral input (T, 66); ``outputs`` maps a method to its stylised (T, 66).
+    """
+    joints = [CANONICAL.index(n) for n in TRUNK_JOINTS]
+    fig = Figure(figsize=(11, 2.2 * len(joints) + 0.6))
+    axes = fig.subplots(len(joints), 2, sharex=True, squeeze=False)
+    series = {"input": input_features, **outputs}
+    for r, j in enumerate(joints):
+        for c, (axis, label) in enumerate(((1, "height y (m)"), (2, "forward z (m)"))):
+            ax = axes[r][c]
+            for k, (method, f) in enumerate(series.items()):
+                f = np.asarray(f)
+                t = np.arange(len(f)) / fps
+                ax.plot(t, f[:, 3 * j + axis], color=_colour(method, k), lw=2.0 if method == "input" else 1.2,
+                        ls="--" if method == "input" else "-", label=method)  # fmt: skip
+            ax.set_ylabel(f"{CANONICAL.names[j]}\n{label}", fontsize=8)
+            ax.tick_params(labelsize=7)
+            if r == len(joints) - 1:
+                ax.set_xlabel("time (s)", fontsize=8)
+    axes[0][0].legend(fontsize=7, ncol=min(6, len(series)), loc="lower left", bbox_to_anchor=(0.0, 1.02))
+    fig.suptitle(title or "trunk joints over time", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def frequency_domain(
+    path: Path,
+    grid: np.ndarray,
+    spectra: Mapping[str, np.ndarray],
+    exemplar: np.ndarray,
+    joints: Sequence[int],
+    title: str = "",
+) -> Path:
+    """Fig. 6: Fourier magnitude of the style's key joints, each method (mean over clips) vs the exemplar.
+
+    A spectrum named ``input`` (the neutral input) is drawn dashed grey.
+    """
+    n = len(joints)
+    cols = min(n, 2)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(5.5 * cols, 2.6 * rows + 0.6))
+    axes = np.asarray(fig.subplots(rows, cols, squeeze=False)).reshape(-1)
+    for i, j in enumerate(joints):
+        ax = axes[i]
+        ax.plot(grid, exemplar[:, i], color="#000000", lw=2.4, label="style exemplar")
+        for k, (method, spec) in enumerate(spectra.items()):
+            dashed = method == "input"
+            ax.plot(grid, spec[:, i], color="#555555" if dashed else _colour(method, k), lw=1.2,
+                    ls="--" if dashed else "-", label="neutral input" if dashed else method)  # fmt: skip
+        ax.set_title(CANONICAL.names[j], fontsize=9)
+        ax.set_xlabel("frequency (Hz)", fontsize=8)
+        ax.set_ylabel("|FFT| / T (m)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes[n:]:
+        ax.set_axis_off()
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title or "key-joint spectra", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def grouped_bars(
+    path: Path,
+    rows: Sequence[Mapping[str, object]],
+    metrics: Sequence[tuple[str, str]],
+    methods: Sequence[str],
+    title: str,
+) -> Path:
+    """One panel per metric (column, label), one bar per method, from per-method summary rows.
+
+    Used for Fig. 7 (the ablation: full vs no_recon vs no_refine) and the all-methods bar chart.
+    Missing or NaN values are left as gaps with "n/a".
+    """
+    by_method = {str(r["method"]): r for r in rows}
+    methods = [m for m in methods if m in by_method]
+    cols = min(len(metrics), 4)
+    nrows = math.ceil(len(metrics) / cols)
+    fig = Figure(figsize=(3.2 * cols, 2.8 * nrows + 0.5))
+    axes = np.asarray(fig.subplots(nrows, cols, squeeze=False)).reshape(-1)
+    for ax, (column, label) in zip(axes, metrics, strict=False):
+        values = [_num(by_method[m].get(column)) for m in methods]
+        x = np.arange(len(methods))
+        heights = [0.0 if math.isnan(v) else v for v in values]
+        ax.bar(x, heights, color=[_colour(m, k) for k, m in enumerate(methods)])
+        for xi, v in zip(x, values, strict=False):
+            ax.text(xi, 0.0 if math.isnan(v) else v, "n/a" if math.isnan(v) else f"{v:.3g}", ha="center",
+                    va="bottom", fontsize=7)  # fmt: skip
+        ax.set_xticks(x)
+        ax.set_xticklabels(methods, rotation=30, ha="right", fontsize=7)
+        ax.set_title(label, fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+    for ax in axes[len(metrics) :]:
+        ax.set_axis_off()
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+_TAB20 = matplotlib.colormaps["tab20"]
+_NOT_LOSSES = ("step", "epoch", "lr", "lr_g", "lr_d", "seconds", "time")
+
+
+def _is_loss_column(name: str) -> bool:
+    """Loss components only: not the step counters, learning rates or timings (``*_s``)."""
+    return name not in _NOT_LOSSES and not name.endswith("_s")
+
+
+def _smooth(y: np.ndarray, points: int = 200) -> np.ndarray:
+    """Running mean over ~len/points samples so curves of thousands of noisy steps stay readable."""
+    k = len(y) // points
+    if k < 2:
+        return y
+    kernel = np.ones(k) / k
+    pad = np.concatenate([np.full(k // 2, y[0]), y, np.full(k - 1 - k // 2, y[-1])])
+    return np.convolve(pad, kernel, mode="valid")
+
+
+def read_training_log(path: Path) -> dict[str, np.ndarray]:
+    """Numeric columns of a training log CSV (``step``, ``epoch``, loss components...); blanks are NaN."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return {}
+    out: dict[str, np.ndarray] = {}
+    for key in rows[0]:
+        values = []
+        for r in rows:
+            try:
+                values.append(float(r[key]) if r[key] not in ("", None) else math.nan)
+            except ValueError:
+                break
+        else:
+            out[key] = np.asarray(values)
+    return out
+
+
+def training_curves(path: Path, logs: Mapping[str, Path]) -> Path:
+    """One panel per training log (name → CSV): every loss column against step (smoothed when long)."""
+    names = list(logs)
+    if not names:
+        raise ValueError("training_curves needs at least one log")
+    cols = min(len(names), 2)
+    rows = math.ceil(len(names) / cols)
+    fig = Figure(figsize=(6.5 * cols, 3.2 * rows + 0.4))
+    axes = np.asarray(fig.subplots(rows, cols, squeeze=False)).reshape(-1)
+    for ax, name in zip(axes, names, strict=False):
+        data = read_training_log(Path(logs[name]))
+        x = data.get("step", np.arange(len(next(iter(data.values()), []))))
+        curves = [(k, y) for k, y in data.items() if _is_loss_column(k) and not np.all(np.isnan(y))]
+        for k, (key, y) in enumerate(curves):
+            ok = ~np.isnan(y)
+            xs, ys = x[ok], _smooth(y[ok])
+            ax.plot(xs, ys, lw=1.0, label=key, color=_TAB20(k % 20), marker="." if ok.sum() < 30 else None)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("step", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if ax.lines:
+            ax.legend(fontsize=6, ncol=2)
+            if all(np.nanmin(line.get_ydata()) > 0 for line in ax.lines):
+                ax.set_yscale("log")
+        else:
+            ax.text(0.5, 0.5, "no numeric rows", ha="center", va="center", transform=ax.transAxes)
+    for ax in axes[len(names) :]:
+        ax.set_axis_off()
+    fig.suptitle("training curves", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

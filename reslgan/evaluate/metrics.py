@@ -1,0 +1,216 @@
+"""Evaluation metrics: pure numpy functions on features (T, 66) / positions (T, 21, 3) and a frame rate.
+
+Content metrics compare a stylised clip with the neutral clip it came from (style transfer must keep
+the path, the speed and the timing); physical metrics (bone lengths, foot skating) look at one clip;
+style metrics compare a clip's key-joint spectra with the target style's exemplars, and two sets of
+classifier features by their Fréchet distance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from scipy import linalg
+
+from reslgan import features as feat
+from reslgan.skeleton import CANONICAL
+
+N_FEATURES = 66
+ROOT_TURN, ROOT_FORWARD, ROOT_SIDEWAYS = 63, 64, 65
+
+#: Joints whose motion carries each style (the paper: shoulders and hands for tired, forearms and hands for
+#: zombie). Styles not listed use ``DEFAULT_KEY_JOINTS``. A config ``key_joints`` table overrides this one.
+KEY_JOINTS: dict[str, tuple[str, ...]] = {
+    "tired": ("LeftArm", "RightArm", "LeftHand", "RightHand"),
+    "zombie": ("LeftForeArm", "RightForeArm", "LeftHand", "RightHand"),
+}
+DEFAULT_KEY_JOINTS: tuple[str, ...] = ("LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm", "RightHand")
+
+#: Frequency grid of the spectra (Hz): style lives in the slow, large movements; above ~10 Hz is mocap noise.
+SPECTRUM_MAX_HZ = 10.0
+SPECTRUM_BINS = 81
+
+
+def _check_features(*arrays: np.ndarray) -> None:
+    shape = None
+    for a in arrays:
+        if a.ndim != 2 or a.shape[1] != N_FEATURES:
+            raise ValueError(f"features must be (T, {N_FEATURES}), got {a.shape}")
+        if shape is not None and a.shape != shape:
+            raise ValueError(f"compared clips must have the same shape, got {shape} and {a.shape}")
+        shape = a.shape
+
+
+def local_positions(features: np.ndarray) -> np.ndarray:
+    """The root-relative, facing-normalised joint positions (T, 21, 3) stored in the features."""
+    features = np.asarray(features, dtype=np.float64)
+    return features[:, :63].reshape(-1, 21, 3)
+
+
+def root_trajectory_error(reference: np.ndarray, output: np.ndarray, fps: float, window_s: float = 4.0) -> float:
+    """Mean root xz distance (metres) between two clips' integrated root paths, per window then averaged.
+
+    Each window of ``window_s`` seconds (windows every ``window_s``, plus one flush with the end; the
+    whole clip if shorter) is decoded from the same start (origin, heading 0), so the error measures
+    drift of the path within a window, not accumulated heading errors from earlier in the clip.
+    """
+    reference, output = np.asarray(reference, np.float64), np.asarray(output, np.float64)
+    _check_features(reference, output)
+    n = reference.shape[0]
+    w = max(2, int(round(window_s * fps)))
+    if n <= w:
+        starts = np.zeros(1, dtype=np.int64)
+        w = n
+    else:
+        starts = np.arange(0, n - w + 1, w)
+        if starts[-1] != n - w:
+            starts = np.append(starts, n - w)
+    errors = []
+    for s in starts:
+        a = feat.decode(reference[s : s + w], fps)[:, 0, [0, 2]]
+        b = feat.decode(output[s : s + w], fps)[:, 0, [0, 2]]
+        errors.append(np.linalg.norm(a - b, axis=-1).mean())
+    return float(np.mean(errors))
+
+
+def root_velocity_error(reference: np.ndarray, output: np.ndarray) -> dict[str, float]:
+    """Mean absolute error of the root's turning (rad/s), forward and sideways (m/s) velocities."""
+    reference, output = np.asarray(reference, np.float64), np.asarray(output, np.float64)
+    _check_features(reference, output)
+    diff = np.abs(reference[:, ROOT_TURN:] - output[:, ROOT_TURN:]).mean(axis=0)
+    return {"turning": float(diff[0]), "forward": float(diff[1]), "sideways": float(diff[2])}
+
+
+def joint_velocity_error(reference: np.ndarray, output: np.ndarray, fps: float) -> float:
+    """Mean norm (m/s) of the difference between the two clips' local joint velocities."""
+    reference, output = np.asarray(reference, np.float64), np.asarray(output, np.float64)
+    _check_features(reference, output)
+    if reference.shape[0] < 2:
+        return 0.0
+    va = np.diff(local_positions(reference), axis=0) * fps
+    vb = np.diff(local_positions(output), axis=0) * fps
+    return float(np.linalg.norm(va - vb, axis=-1).mean())
+
+
+def content_errors(reference: np.ndarray, output: np.ndarray, fps: float, window_s: float = 4.0) -> dict[str, float]:
+    """All content-preservation metrics of ``output`` against its input ``reference`` as one dict."""
+    vel = root_velocity_error(reference, output)
+    return {
+        "traj_err_m": root_trajectory_error(reference, output, fps, window_s),
+        "turn_vel_err": vel["turning"],
+        "fwd_vel_err": vel["forward"],
+        "side_vel_err": vel["sideways"],
+        "joint_vel_err": joint_velocity_error(reference, output, fps),
+    }
+
+
+def bone_length_error(positions: np.ndarray) -> tuple[float, float]:
+    """(max, mean) absolute difference (metres) of the 20 bones' lengths from the canonical ones."""
+    positions = np.asarray(positions, dtype=np.float64)
+    if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3):
+        raise ValueError(f"positions must be (T, {len(CANONICAL)}, 3), got {positions.shape}")
+    diff = np.abs(feat.bone_lengths(positions) - CANONICAL.bone_lengths()[None, 1:])
+    if diff.size == 0:
+        return 0.0, 0.0
+    return float(diff.max()), float(diff.mean())
+
+
+def skating(
+    positions: np.ndarray, fps: float, height_m: float = 0.05, speed_mps: float = 0.5, floor: float | None = None
+) -> tuple[float, float]:
+    """Foot skating (share of frames where a foot slides while in contact, mean sliding speed m/s).
+
+    The definitions are those of ``reslgan.features.skating`` (contact: below ``height_m`` in two
+    consecutive frames; skating: in contact and faster than ``speed_mps`` horizontally). ``floor``
+    defaults to the clip's own toe rest height (see there). The speed is NaN without any contact.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    ratio, speed = feat.skating(p, fps, height_m=height_m, speed_mps=speed_mps, floor=floor)
+    return float(ratio), float(speed)
+
+
+def key_joints(style: str, table: Mapping[str, Sequence[str]] | None = None) -> tuple[int, ...]:
+    """Canonical indices of the joints whose spectra characterise ``style`` (config table, then defaults)."""
+    names = None
+    if table is not None:
+        names = table.get(style) or table.get("default")
+    if names is None:
+        names = KEY_JOINTS.get(style, DEFAULT_KEY_JOINTS)
+    return tuple(CANONICAL.index(str(n)) for n in names)
+
+
+def frequency_grid(max_hz: float = SPECTRUM_MAX_HZ, n_bins: int = SPECTRUM_BINS) -> np.ndarray:
+    """The common frequency axis (Hz) every spectrum is interpolated onto, so clip lengths can differ."""
+    return np.linspace(0.0, max_hz, n_bins)
+
+
+def joint_spectrum(
+    features: np.ndarray,
+    fps: float,
+    joints: Sequence[int],
+    max_hz: float = SPECTRUM_MAX_HZ,
+    n_bins: int = SPECTRUM_BINS,
+) -> np.ndarray:
+    """Fourier magnitude (n_bins, len(joints)) of the joints' local positions on ``frequency_grid``.
+
+    Per joint and axis: mean removed, ``|rfft| / T`` (so a sine of amplitude A peaks at A / 2 whatever
+    the length), averaged over x, y, z, then linearly interpolated onto the common grid.
+    """
+    local = local_positions(features)[:, list(joints)]
+    n = local.shape[0]
+    if n < 2:
+        return np.zeros((n_bins, len(joints)))
+    centred = local - local.mean(axis=0, keepdims=True)
+    mag = np.abs(np.fft.rfft(centred, axis=0)) / n  # (F, J, 3)
+    mag = mag.mean(axis=-1)
+    freqs = np.fft.rfftfreq(n, d=1.0 / fps)
+    grid = frequency_grid(max_hz, n_bins)
+    return np.stack([np.interp(grid, freqs, mag[:, j], right=0.0) for j in range(mag.shape[1])], axis=1)
+
+
+def mean_spectrum(
+    clips: Sequence[np.ndarray],
+    fps: float,
+    joints: Sequence[int],
+    max_hz: float = SPECTRUM_MAX_HZ,
+    n_bins: int = SPECTRUM_BINS,
+) -> np.ndarray:
+    """Average ``joint_spectrum`` over exemplar clips or windows (each (T_i, 66))."""
+    if len(clips) == 0:
+        raise ValueError("mean_spectrum needs at least one exemplar")
+    return np.mean([joint_spectrum(c, fps, joints, max_hz, n_bins) for c in clips], axis=0)
+
+
+def spectral_distance(spectrum: np.ndarray, reference: np.ndarray) -> float:
+    """L1 distance between two spectra on the same grid, averaged over bins and joints (metres)."""
+    spectrum, reference = np.asarray(spectrum), np.asarray(reference)
+    if spectrum.shape != reference.shape:
+        raise ValueError(f"spectra must share a grid, got {spectrum.shape} and {reference.shape}")
+    return float(np.abs(spectrum - reference).mean())
+
+
+def frechet_distance(a: np.ndarray, b: np.ndarray, eps: float = 1e-6) -> float:
+    """Fréchet distance between Gaussians fitted to two feature sets (N, D) and (M, D) (the FID formula).
+
+    ``|mu_a - mu_b|^2 + Tr(S_a + S_b - 2 sqrt(S_a S_b))``; when the product's square root is not finite
+    (singular covariances, e.g. fewer samples than dimensions) ``eps`` is added to both diagonals.
+    Needs at least two samples in each set (NaN otherwise).
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
+        raise ValueError(f"feature sets must be (N, D) and (M, D), got {a.shape} and {b.shape}")
+    if a.shape[0] < 2 or b.shape[0] < 2:
+        return float("nan")
+    mu_a, mu_b = a.mean(axis=0), b.mean(axis=0)
+    s_a = np.atleast_2d(np.cov(a, rowvar=False))
+    s_b = np.atleast_2d(np.cov(b, rowvar=False))
+    covmean = linalg.sqrtm(s_a @ s_b)
+    if not np.all(np.isfinite(covmean)):
+        offset = np.eye(s_a.shape[0]) * eps
+        covmean = linalg.sqrtm((s_a + offset) @ (s_b + offset))
+    covmean = np.real(covmean)
+    diff = mu_a - mu_b
+    value = float(diff @ diff + np.trace(s_a) + np.trace(s_b) - 2.0 * np.trace(covmean))
+    return max(value, 0.0)

@@ -1,0 +1,265 @@
+"""Classifiers on separable windows, and the evaluation stage end to end on tiny synthetic data."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import torch
+
+from reslgan.evaluate.classifiers import MotionClassifier, load_classifier, save_classifier, train_classifier
+from reslgan.evaluate.report import Report, format_value, markdown_table
+
+FPS = 30.0
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    """One intra-op thread: tiny models gain nothing from two, and lose a lot on a busy 2-core machine."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def separable_windows(n: int, w: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Noise windows whose class is the frequency (1, 2 or 3.5 Hz) of a random-phase sine on three channels."""
+    labels = np.array(["slow", "mid", "fast"] * (n // 3))
+    freq = {"slow": 1.0, "mid": 2.0, "fast": 3.5}
+    t = np.arange(w) / FPS
+    x = rng.normal(0, 0.3, (len(labels), w, 66)).astype(np.float32)
+    for i, label in enumerate(labels):
+        x[i, :, 45:48] += 0.5 * np.sin(2 * np.pi * freq[label] * t + rng.uniform(0, 2 * np.pi))[:, None]
+    return x, labels
+
+
+def test_classifier_learns_separable_windows_and_round_trips(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    x, y = separable_windows(300, 60, rng)
+    xt, yt = separable_windows(90, 60, rng)
+    flat = x.reshape(-1, 66)
+    clf = train_classifier(x, y, flat.mean(0), flat.std(0), label="style", epochs=5, steps_per_epoch=20, seed=1)
+    acc = clf.accuracy(xt, yt)
+    assert acc["accuracy"] >= 0.95 and acc["n"] == 90
+    assert set(acc["per_class"]) == {"slow", "mid", "fast"} and all(v["n"] == 30 for v in acc["per_class"].values())
+    # Whole clips of another length are classified through the same windows.
+    long_clip = np.concatenate([xt[0], xt[3], xt[6]])  # three "slow" windows back to back (yt[0::3] == "slow")
+    assert clf.predict_clip(long_clip)[0] == yt[0]
+    assert clf.embed(xt[:5]).shape == (5, 128)
+
+    path = tmp_path / "clf.pt"
+    save_classifier(clf, path)
+    blob = torch.load(path, weights_only=True)
+    assert set(blob) == {"state_dict", "meta"} and blob["meta"]["classes"] == ["fast", "mid", "slow"]
+    again = load_classifier(path)
+    np.testing.assert_array_equal(again.logits(xt), clf.logits(xt))
+    assert again.label == "style" and again.window == 60
+
+
+def test_classifier_training_is_deterministic() -> None:
+    rng = np.random.default_rng(2)
+    x, y = separable_windows(60, 32, rng)
+    flat = x.reshape(-1, 66)
+    a = train_classifier(x, y, flat.mean(0), flat.std(0), epochs=2, steps_per_epoch=5, seed=4)
+    b = train_classifier(x, y, flat.mean(0), flat.std(0), epochs=2, steps_per_epoch=5, seed=4)
+    for key, value in a.model.state_dict().items():
+        assert torch.equal(value, b.model.state_dict()[key]), key
+
+
+def test_classifier_accepts_any_length() -> None:
+    model = MotionClassifier(3)
+    for t in (1, 7, 240):
+        assert model(torch.zeros(2, t, 66)).shape == (2, 3)
+
+
+def test_tables_format_numbers() -> None:
+    assert format_value(math.nan) == "n/a" and format_value(np.float32(0.123456)) == "0.1235"
+    assert format_value(np.int64(3)) == "3" and format_value(np.bool_(True)) == "True"
+    table = markdown_table([{"a": 1, "b": "x|y"}], ["a", "b"])
+    assert table.splitlines() == ["| a | b |", "|---|---|", "| 1 | x\\|y |"]
+    rep = Report("t <1>")
+    rep.warning("low & bad")
+    assert "t &lt;1&gt;" in rep.render() and "low &amp; bad" in rep.render()
+
+
+# ------------------------------------------------------------------------------------------------ end to end
+
+
+def _tiny_data(root: Path) -> tuple[Path, list[Path]]:
+    """Procedural CMU-skeleton walks and runs in three styles, retargeted like the data stage, in shards."""
+    from reslgan import features, retarget, synthetic
+    from reslgan.clips import Clip, write_store
+    from reslgan.shards import write_shards
+
+    clips = []
+    for style in ("neutral", "tired", "zombie"):
+        for action in ("walk", "run"):
+            for k in range(3):
+                seed = 100 * k + len(clips)
+                motion = synthetic.generate_clip(style, action, seed, 4.0, subject=f"s{k % 2}")
+                p = retarget.retarget(retarget.drop_tpose_frame(motion), fps=FPS).positions
+                labels = {"source": f"{style}_{action}_{k}.bvh", "subject": f"s{k % 2}", "action": action,
+                          "style": style, "family": "cmu_mb2010_31j"}  # fmt: skip
+                clips.append(Clip(f"{style}_{action}_{k}", features.encode(p, FPS), p, features.foot_contacts(p, FPS),
+                                  features.root_start(p, FPS), FPS, labels))  # fmt: skip
+    store = root / "store.h5"
+    write_store(clips, store)
+    write_shards([store], root / "shards", window=40, stride=20, val_fraction=0.2, test_fraction=0.3, seed=0)
+    return root / "shards", [store]
+
+
+@pytest.fixture(scope="module")
+def evaluated(tmp_path_factory) -> Path:
+    pytest.importorskip("reslgan.baselines")
+    from reslgan.evaluate.run import evaluate
+    from reslgan.train.gan import train_gan
+    from reslgan.train.refine import pretrain_refine
+
+    root = tmp_path_factory.mktemp("eval")
+    shards, stores = _tiny_data(root)
+    index, stats = shards / "index.parquet", shards / "stats.npz"
+    base = {"preset": "ci", "fps": FPS}
+    refine = pretrain_refine(index, stats, root / "models" / "refine.pt", root / "models" / "refine.log.csv",
+                             root / "models" / "refine_curve.png", base, seed=0,
+                             device="cpu")  # fmt: skip
+    models = {}
+    for variant in ("full", "no_recon", "no_refine"):
+        out = root / "models" / f"gan_{variant}.pt"
+        models[variant] = train_gan(index, stats, refine, out, out.with_name(f"gan_{variant}.log.csv"),
+                                    out.with_name(f"gan_{variant}_curve.png"), base,
+                                    variant, seed=0, device="cpu")  # fmt: skip
+    cfg = {"gram_iterations": 5, "gram_max_clips": 1, "classifier_epochs": 3, "classifier_steps_per_epoch": 15,
+           "sample_gif_methods": ["reslgan"], "sample_gif_styles": 1, "gif_seconds": 1.0, "device": "cpu"}  # fmt: skip
+    return evaluate(index, stats, stores, models, refine, root / "eval", cfg, seed=0,
+                    full_config={"evaluate": cfg, "note": "test"}, progress=False)  # fmt: skip
+
+
+def test_evaluate_writes_every_output(evaluated: Path) -> None:
+    for name in ("metrics.parquet", "summary.md", "summary.csv", "report.html", "classifiers/style.pt",
+                 "classifiers/action.pt", "figures/fig7_ablation.png", "figures/metrics_by_method.png",
+                 "figures/training_curves.png"):  # fmt: skip
+        assert (evaluated / name).is_file() and (evaluated / name).stat().st_size > 0, name
+    for style in ("tired", "zombie"):
+        assert (evaluated / "figures" / f"fig5_time_{style}.png").is_file()
+        assert (evaluated / "figures" / f"fig6_spectrum_{style}.png").is_file()
+    bvhs = sorted(p.relative_to(evaluated / "samples").parts[0] for p in (evaluated / "samples").rglob("*.bvh"))
+    assert set(bvhs) == {"input", "reslgan", "no_recon", "no_refine", "identity", "gram"}
+    assert len(list((evaluated / "samples").rglob("*.gif"))) == 1
+    html = (evaluated / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 7 and "data:image/gif;base64," in html
+    assert "Configuration" in html and "note: test" in html and "test_windows" in html
+    summary = (evaluated / "summary.md").read_text()
+    assert "style classifier:" in summary and "action classifier:" in summary
+    assert not list(evaluated.rglob(".*tmp*")), "temporary files left behind"
+
+
+def test_evaluate_metrics_rows(evaluated: Path) -> None:
+    table = pq.read_table(evaluated / "metrics.parquet").to_pylist()
+    methods = {r["method"] for r in table}
+    assert methods == {"reslgan", "no_recon", "no_refine", "identity", "gram", "real"}
+    inputs = sorted({r["clip"] for r in table if r["method"] == "identity"})
+    assert inputs and all(c.startswith("neutral_") for c in inputs)
+    for method in ("reslgan", "no_recon", "no_refine", "identity"):
+        rows = [r for r in table if r["method"] == method]
+        assert sorted({(r["clip"], r["style"]) for r in rows}) == sorted(
+            (c, s) for c in inputs for s in ("tired", "zombie")
+        )
+    assert {r["clip"] for r in table if r["method"] == "gram"} == {inputs[0]}  # gram_max_clips: 1
+    for r in table:
+        assert r["error"] == "", r
+        assert r["export_bone_err_max"] <= 1e-6, r
+        assert r["frames"] > 0 and 0.0 <= r["skating_ratio"] <= 1.0
+        assert r["pred_style"] in ("neutral", "tired", "zombie") and r["pred_action"] in ("walk", "run")
+        if r["method"] != "real":
+            assert r["ms"] > 0 and r["fps"] > 0 and np.isfinite(r["spectral_dist"]) and np.isfinite(r["gram_dist"])
+    for r in table:
+        if r["method"] == "identity":
+            for c in ("traj_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err"):
+                assert r[c] == 0.0, (c, r)
+            assert r["raw_bone_err_max"] < 1e-3  # retargeted input: canonical lengths up to float32 storage
+        if r["method"] == "real":
+            assert math.isnan(r["traj_err_m"])
+    # Summary: one row per method x style plus an "all" row per method, FMD finite for the generated methods.
+    import csv
+
+    with open(evaluated / "summary.csv") as fh:
+        summary = list(csv.DictReader(fh))
+    overall = {r["method"]: r for r in summary if r["style"] == "all"}
+    assert set(overall) == {"reslgan", "no_recon", "no_refine", "identity", "gram", "real"}
+    assert float(overall["identity"]["traj_err_m"]) == 0.0
+    for m in ("reslgan", "identity", "real"):
+        assert np.isfinite(float(overall[m]["FMD"])) and 0.0 <= float(overall[m]["SRA"]) <= 1.0
+
+
+def test_gram_judge_matches_baselines_distance() -> None:
+    baselines = pytest.importorskip("reslgan.baselines")
+    from reslgan.evaluate.run import GramJudge
+    from reslgan.models import RefineConfig, RefineNet, TrainedRefine
+
+    torch.manual_seed(0)
+    net = RefineNet(RefineConfig(channels=(8, 8))).eval()
+    rng = np.random.default_rng(0)
+    mean, std = rng.normal(size=66).astype(np.float32), rng.uniform(0.5, 2, 66).astype(np.float32)
+    refine = TrainedRefine(net, mean, std, FPS, 32)
+    exemplars = [rng.normal(size=(32, 66)) for _ in range(3)]
+    clip = rng.normal(size=(45, 66))
+    judge = GramJudge(refine)
+    judge.add_style("tired", exemplars)
+    expected = baselines.gram_style_distance(net, mean, std, clip, exemplars)
+    assert judge.distance(clip, "tired") == pytest.approx(expected, rel=1e-6)
+    assert judge.distance(exemplars[0], "tired") < expected
+
+
+def test_inputs_fall_back_to_val_and_real_clips_to_other_splits(tmp_path: Path) -> None:
+    from reslgan.clips import Clip, write_store
+    from reslgan.evaluate.run import data_counts, real_clips, select_inputs
+
+    def clip(name: str, style: str) -> Clip:
+        return Clip(name, np.zeros((4, 66)), np.zeros((4, 21, 3)), np.zeros((4, 4)), np.zeros(3), FPS,
+                    {"style": style, "action": "walk"})  # fmt: skip
+
+    write_store([clip("n1", "neutral"), clip("n2", "neutral"), clip("t1", "tired")], tmp_path / "s.h5")
+    index = {
+        "clip": np.array(["n1", "n1", "n2", "t1"]),
+        "style": np.array(["neutral", "neutral", "neutral", "tired"]),
+        "split": np.array(["val", "val", "train", "train"]),
+    }
+    inputs = select_inputs(index, [tmp_path / "s.h5"], "neutral", None)
+    assert [c.name for c in inputs.clips] == ["n1"] and inputs.split == "val"
+    assert "test split has no 'neutral' clips" in inputs.notes[0]
+    real = real_clips(index, [tmp_path / "s.h5"], ["neutral", "tired", "zombie"])
+    assert {s: (split, [c.name for c in cs]) for s, (split, cs) in real.items()} == {
+        "neutral": ("val", ["n1"]), "tired": ("train", ["t1"])}  # fmt: skip
+    counts = {r["style"]: r for r in data_counts(index)}
+    assert counts["neutral"]["val_windows"] == 2 and counts["neutral"]["val_clips"] == 1
+    assert counts["all"]["train_clips"] == 2 and counts["all"]["test_windows"] == 0
+    with pytest.raises(ValueError, match="no 'zombie' clips in the test or val split"):
+        select_inputs(index, [tmp_path / "s.h5"], "zombie", None)
+
+
+def test_config_defaults_and_unknown_keys() -> None:
+    from reslgan.evaluate.run import DEFAULTS, resolve_config
+
+    cfg, notes = resolve_config({"gram_iterations": 7, "gram_max_clip": 3})
+    assert cfg["gram_iterations"] == 7 and cfg["gram_max_clips"] == DEFAULTS["gram_max_clips"]
+    assert notes == ["unknown evaluate config key(s) ignored: gram_max_clip"]
+    assert resolve_config({"evaluate": {"max_clips": 2}, "seed": 1})[0]["max_clips"] == 2  # whole config given
+    with pytest.raises(ValueError, match="unknown method"):
+        resolve_config({"methods": ["reslgan", "cyclegan"]})
+
+
+def test_low_style_accuracy_is_a_loud_warning(tmp_path: Path) -> None:
+    from reslgan.evaluate.report import EvaluationSummary, summary_markdown, write_report
+
+    acc = {"n": 40, "accuracy": 0.55, "balanced_accuracy": 0.5, "classes": ["neutral", "old"],
+           "per_class": {"neutral": {"n": 40, "accuracy": 0.55}}, "no_test_windows": ["old"]}  # fmt: skip
+    env = {"device": "cpu", "cpu_threads": 1, "torch": "x", "python": "3", "total_s": 1.0}
+    summary = EvaluationSummary([], {"style": acc}, "1 clip", ["old"], ["identity"], 60.0, [], env, 0.0, 0.0, [])
+    text = summary_markdown(summary)
+    assert "> **WARNING: STYLE CLASSIFIER ACCURACY 55.0% IS BELOW 80%" in text
+    assert "no test windows for: old" in text
+    page = write_report(tmp_path / "r.html", summary, figures=[], gifs=[], data_counts=[], configs=[]).read_text()
+    assert '<div class="warning">' in page and "no test windows" in page

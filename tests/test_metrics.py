@@ -1,0 +1,145 @@
+"""Evaluation metrics on constructed motions whose answers are known in closed form."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reslgan import features
+from reslgan.evaluate import metrics
+from reslgan.kinematics import forward_kinematics, motion_positions, positions_to_motion
+from reslgan.skeleton import CANONICAL
+
+FPS = 60.0
+
+
+def rest_pose() -> np.ndarray:
+    """Canonical T-pose joint positions (21, 3) with the hips at their rest height above y = 0."""
+    quats = np.zeros((1, 21, 4))
+    quats[..., 3] = 1.0
+    trans = np.broadcast_to(CANONICAL.offsets, (1, 21, 3)).copy()
+    trans[0, 0] = 0.0
+    pos = forward_kinematics(CANONICAL, quats, trans)[0][0]
+    pos[:, 1] -= pos[:, 1].min()
+    return pos
+
+
+def walking(n: int = 600, speed: float = 1.2, turn: float = 0.3, swing: float = 0.1) -> np.ndarray:
+    """A T-pose gliding along a circular arc (speed m/s, turning rad/s) with swinging arms: (n, 21, 3)."""
+    t = np.arange(n) / FPS
+    heading = turn * t
+    pose = np.broadcast_to(rest_pose(), (n, 21, 3)).copy()
+    for j in (15, 19):  # hands swing forward/back
+        pose[:, j, 2] += swing * np.sin(2 * np.pi * 1.0 * t)
+    c, s = np.cos(heading), np.sin(heading)
+    x = pose[..., 0] * c[:, None] + pose[..., 2] * s[:, None]
+    z = pose[..., 2] * c[:, None] - pose[..., 0] * s[:, None]
+    root_x = np.concatenate([[0.0], np.cumsum(speed * np.sin(heading[:-1]) / FPS)])
+    root_z = np.concatenate([[0.0], np.cumsum(speed * np.cos(heading[:-1]) / FPS)])
+    return np.stack([x + root_x[:, None], pose[..., 1], z + root_z[:, None]], axis=-1)
+
+
+def test_identity_has_zero_content_error() -> None:
+    f = features.encode(walking(), FPS)
+    errs = metrics.content_errors(f, f, FPS)
+    assert set(errs) == {"traj_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err"}
+    assert all(v == 0.0 for v in errs.values())
+
+
+def test_forward_speed_offset_gives_known_errors() -> None:
+    """+0.1 m/s forward on a straight walk: velocity error 0.1 and a path drifting 0.1 m per second."""
+    f = features.encode(walking(turn=0.0), FPS)
+    g = f.copy()
+    g[:, metrics.ROOT_FORWARD] += 0.1
+    vel = metrics.root_velocity_error(f, g)
+    assert vel["forward"] == pytest.approx(0.1)
+    assert vel["turning"] == pytest.approx(0.0, abs=1e-12) and vel["sideways"] == pytest.approx(0.0, abs=1e-12)
+    # Per 4-s window (240 frames) the gap at frame k is 0.1 k / fps: mean 0.1 * 119.5 / 60.
+    assert metrics.root_trajectory_error(f, g, FPS) == pytest.approx(0.1 * 119.5 / FPS, rel=1e-6)
+    assert metrics.joint_velocity_error(f, g, FPS) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_joint_velocity_error_of_a_shifted_sine() -> None:
+    f = features.encode(walking(), FPS)
+    g = f.copy()
+    t = np.arange(len(f)) / FPS
+    g[:, 15 * 3] += 0.01 * np.sin(2 * np.pi * t)  # LeftHand local x, velocity amplitude 0.02 pi m/s
+    expected = np.abs(np.diff(0.01 * np.sin(2 * np.pi * t)) * FPS).sum() / (len(f) - 1) / 21
+    assert metrics.joint_velocity_error(f, g, FPS) == pytest.approx(expected, rel=1e-9)
+
+
+def test_mismatched_shapes_are_an_error() -> None:
+    f = features.encode(walking(), FPS)
+    with pytest.raises(ValueError, match="same shape"):
+        metrics.content_errors(f, f[:-1], FPS)
+
+
+def test_sliding_foot_has_known_skating_ratio_and_speed() -> None:
+    """Left toe on the floor: sliding at 1 m/s for the first half of the steps, still for the rest."""
+    n = 121
+    pos = np.broadcast_to(rest_pose(), (n, 21, 3)).copy()
+    pos[:, 4, 1] = 0.02  # left toe on the floor
+    pos[:, 8, 1] = 0.30  # right toe in the air the whole time
+    steps = np.where(np.arange(n - 1) < 60, 1.0 / FPS, 0.0)
+    pos[:, 4, 0] = np.concatenate([[0.0], np.cumsum(steps)])
+    ratio, speed = metrics.skating(pos, FPS)
+    assert ratio == pytest.approx(0.5)
+    assert speed == pytest.approx(0.5)
+    pos[:, 4, 1] = 0.30  # both feet lifted above a given floor: no contact at all
+    ratio, speed = metrics.skating(pos, FPS, floor=0.0)
+    assert ratio == 0.0 and np.isnan(speed)
+
+
+def test_sine_joint_spectrum_peaks_at_its_frequency() -> None:
+    n, f_hz, amp = 480, 2.0, 0.2
+    feats = features.encode(walking(n), FPS)
+    feats[:, :63] = np.tile(rest_pose().reshape(-1), (n, 1))
+    hand = CANONICAL.index("LeftHand")
+    feats[:, hand * 3] += amp * np.sin(2 * np.pi * f_hz * np.arange(n) / FPS)
+    joints = metrics.key_joints("tired")
+    spec = metrics.joint_spectrum(feats, FPS, joints)
+    grid = metrics.frequency_grid()
+    col = joints.index(hand)
+    assert grid[spec[:, col].argmax()] == pytest.approx(f_hz)
+    assert spec[:, col].max() == pytest.approx(amp / 2 / 3, rel=1e-6)  # A/2 on x, averaged over x, y, z
+    others = [k for k in range(len(joints)) if k != col]
+    assert np.abs(spec[:, others]).max() < 1e-12
+    # Same motion at another length: the same spectrum on the common grid, so the distance is ~0.
+    spec_short = metrics.joint_spectrum(feats[:240], FPS, joints)
+    assert metrics.spectral_distance(spec, spec_short) < 1e-3
+    assert metrics.spectral_distance(spec, np.zeros_like(spec)) == pytest.approx(np.abs(spec).mean())
+
+
+def test_key_joints_from_paper_and_config() -> None:
+    names = [CANONICAL.names[j] for j in metrics.key_joints("zombie")]
+    assert names == ["LeftForeArm", "RightForeArm", "LeftHand", "RightHand"]
+    assert [CANONICAL.names[j] for j in metrics.key_joints("proud")] == list(metrics.DEFAULT_KEY_JOINTS)
+    table = {"proud": ["Head", "Neck1"]}
+    assert metrics.key_joints("proud", table) == (CANONICAL.index("Head"), CANONICAL.index("Neck1"))
+
+
+def test_frechet_distance_known_values() -> None:
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(20000, 4))
+    assert metrics.frechet_distance(a, a) == pytest.approx(0.0, abs=1e-6)
+    shift = np.array([1.0, 2.0, 0.0, -0.5])
+    b = rng.normal(size=(20000, 4)) + shift
+    assert metrics.frechet_distance(a, b) == pytest.approx(float(shift @ shift), abs=0.05)
+    # Fewer samples than dimensions: singular covariances still give a finite, non-negative number.
+    few = rng.normal(size=(3, 16))
+    value = metrics.frechet_distance(few, few + 1.0)
+    assert np.isfinite(value) and value == pytest.approx(16.0, rel=0.05)
+    assert np.isnan(metrics.frechet_distance(a[:1], b))
+
+
+def test_bone_length_error_raw_and_after_export() -> None:
+    pos = walking(120, swing=0.0)
+    assert metrics.bone_length_error(pos) == pytest.approx((0.0, 0.0), abs=1e-12)
+    stretched = pos.copy()
+    stretched[:, 15:17] += (pos[:, 15:16] - pos[:, 14:15]) * 0.1  # hand and finger moved out: forearm 10 % longer
+    forearm = CANONICAL.bone_lengths()[15]
+    worst, mean = metrics.bone_length_error(stretched)
+    assert worst == pytest.approx(0.1 * forearm, rel=1e-9)
+    assert mean == pytest.approx(0.1 * forearm / 20, rel=1e-9)
+    exported = motion_positions(positions_to_motion(stretched, FPS))
+    assert metrics.bone_length_error(exported)[0] <= 1e-6
