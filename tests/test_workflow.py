@@ -108,3 +108,33 @@ def test_shared_config_until_shards(tmp_path: Path, shared_mocap: Path) -> None:
     with open(work / "data" / "shared" / "rejects.tsv") as fh:
         stages = {r["stage"] for r in csv.DictReader(fh, delimiter="\t")}
     assert stages <= {"select", "shards"}  # every real file parses and retargets
+
+
+def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
+    """The CI target from a clean folder: every stage runs and results/eval holds every promised file."""
+    import pyarrow.parquet as pq
+    import torch
+
+    work = _workdir(tmp_path)
+    _snakemake(work, "results/eval", "--configfile", "config/ci.yaml", timeout=1500)
+    models = work / "results" / "models"
+    for name in ("refine", "gan_full", "gan_no_recon", "gan_no_refine"):
+        assert (models / f"{name}.pt").is_file() and (models / f"{name}.log.csv").is_file()
+        assert (models / f"{name}_curve.png").stat().st_size > 1000
+        state = torch.load(models / f"{name}.pt", weights_only=True)  # plain tensors and data only
+        assert isinstance(state, dict)
+    ev = work / "results" / "eval"
+    for name in ("metrics.parquet", "summary.md", "summary.csv", "report.html"):
+        assert (ev / name).stat().st_size > 100, name
+    methods = set(pq.read_table(ev / "metrics.parquet").column("method").to_pylist())
+    assert {"reslgan", "no_recon", "no_refine", "identity", "gram"} <= methods
+    figures = {p.name for p in (ev / "figures").glob("*.png")}
+    assert {"fig7_ablation.png", "metrics_by_method.png", "training_curves.png"} <= figures
+    assert any(n.startswith("fig5_time_") for n in figures) and any(n.startswith("fig6_spectrum_") for n in figures)
+    assert list((ev / "samples").rglob("*.bvh")) and list((ev / "samples").rglob("*.gif"))
+
+    # -R train_gan reruns the GANs and what depends on them, nothing upstream
+    proc = _snakemake(work, "results/eval", "-n", "--configfile", "config/ci.yaml", "-R", "train_gan")
+    jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))
+    jobs.pop("total", None)
+    assert jobs == {"train_gan": "3", "evaluate": "1"}, jobs
