@@ -15,12 +15,7 @@ from reslgan.skeleton import CANONICAL
 FPS = 60.0
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("torch_one_thread")
 
 
 def _walkish(frames: int, hz: float, leg_deg: float, arm_deg: float, lean_deg: float, speed: float) -> np.ndarray:

@@ -89,3 +89,35 @@ def test_reconstruct_rejects_other_npz(tmp_path: Path) -> None:
     proc = _run("reconstruct", str(tmp_path / "x.npz"), "-o", str(tmp_path / "o.bvh"))
     assert proc.returncode == 2 and "not a features file" in proc.stderr
     assert not (tmp_path / "o.bvh").exists()
+
+
+def test_stylize_cli_on_real_file(tmp_path: Path, shared_mocap: Path, tiny_model: Path) -> None:
+    proc = _run("stylize", "--model", str(tiny_model), "--list-styles")
+    assert proc.returncode == 0 and proc.stdout.split() == ["old", "tired"]
+    out = tmp_path / "tired.bvh"
+    proc = _run("stylize", "--model", str(tiny_model), "--style", "tired", str(shared_mocap / TWELVE_01),
+                "-o", str(out), "--preview", str(tmp_path / "p.gif"))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    motion = bvh.read(out)
+    assert motion.n_frames == 262 and motion.skeleton.names == CANONICAL.names
+    positions = kinematics.motion_positions(motion)
+    bones = np.linalg.norm(positions[:, 1:] - positions[:, CANONICAL.parents[1:]], axis=-1)
+    np.testing.assert_allclose(bones, np.broadcast_to(CANONICAL.bone_lengths()[1:], bones.shape), atol=1e-5)
+    assert (tmp_path / "p.gif").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("case", ["style", "model", "bvh"])
+def test_stylize_cli_bad_input_is_one_line(tmp_path: Path, shared_mocap: Path, tiny_model: Path, case: str) -> None:
+    model, style, source = str(tiny_model), "tired", str(shared_mocap / TWELVE_01)
+    if case == "style":
+        style, expect = "zombie", "unknown style 'zombie'"
+    elif case == "model":
+        (tmp_path / "m.pt").write_bytes(b"not a model")
+        model, expect = str(tmp_path / "m.pt"), str(tmp_path / "m.pt")
+    else:
+        (tmp_path / "b.bvh").write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n")
+        source, expect = str(tmp_path / "b.bvh"), f"{tmp_path / 'b.bvh'}:"
+    proc = _run("stylize", "--model", model, "--style", style, source, "-o", str(tmp_path / "o.bvh"))
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert proc.stderr.startswith("error: ") and expect in proc.stderr
+    assert not (tmp_path / "o.bvh").exists()

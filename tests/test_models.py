@@ -43,13 +43,7 @@ def _random_clip(rng: np.random.Generator, n_frames: int = 40) -> np.ndarray:
     return features.encode(forward_kinematics(CANONICAL, quats, trans)[0], FPS)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    """Small tensors gain nothing from intra-op threads, and on a shared 2-core box they spin-wait."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("torch_one_thread")
 
 
 @pytest.fixture(scope="module")

@@ -17,39 +17,7 @@ CMU_WALK = "cmu/mb2010/12_01.bvh"
 BANDAI_WALK = "styled/bandai1/dataset-1_walk_normal_001.bvh"
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    """Batch-1 LSTMs gain nothing from threads, and on a busy 2-core box OpenMP spinning makes them 10x slower."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
-@pytest.fixture(scope="module")
-def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
-    """A real (ci-sized) Res-LGAN trained here: refine pretraining + GAN on windows of three real clips."""
-    from reslgan import dataset
-    from reslgan.clips import write_store
-    from reslgan.shards import write_shards
-    from reslgan.train.gan import train_gan
-    from reslgan.train.refine import pretrain_refine
-
-    root = tmp_path_factory.mktemp("tiny_model")
-    rows = [
-        {"clip": "neutral", "path": str(shared_mocap / CMU_WALK), "action": "walk", "style": "neutral"},
-        {"clip": "tired", "path": str(shared_mocap / "styled/bandai1/dataset-1_walk_tired_001.bvh"),
-         "action": "walk", "style": "tired"},
-        {"clip": "old", "path": str(shared_mocap / "styled/bandai1/dataset-1_walk_old_001.bvh"),
-         "action": "walk", "style": "old"},
-    ]  # fmt: skip
-    write_store([dataset.prepare_clip(row, FPS) for row in rows], root / "store.h5")
-    write_shards([root / "store.h5"], root / "shards", window=60, stride=30, val_fraction=0.0, test_fraction=0.0)
-    index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
-    cfg = {"preset": "ci"}
-    pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
-    train_gan(index, stats, root / "refine.pt", root / "gan.pt", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
-    return root / "gan.pt"
+pytestmark = pytest.mark.usefixtures("torch_one_thread")
 
 
 def _untrained_model_file(path: Path, styles: list[str]) -> Path:

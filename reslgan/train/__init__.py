@@ -135,8 +135,14 @@ def total_steps(section: dict, steps_per_epoch: int) -> int:
     return max(1, min(limits))
 
 
-def resolve_device(device: str = "auto") -> torch.device:
-    """``auto``: the ``RESLGAN_DEVICE`` env var when set (Snakemake resources), else CUDA if present, else CPU."""
+def resolve_device(device: str = "auto", threads: int | None = None) -> torch.device:
+    """``auto``: the ``RESLGAN_DEVICE`` env var when set (Snakemake resources), else CUDA if present, else CPU.
+
+    ``threads`` (the job's Snakemake threads) caps torch's CPU threads: two jobs on two cores each
+    with the default thread count spin-wait on each other.
+    """
+    if threads:
+        torch.set_num_threads(int(threads))
     if device == "auto":
         device = os.environ.get(DEVICE_ENV, "").strip() or ("cuda" if torch.cuda.is_available() else "cpu")
     dev = torch.device(device)

@@ -164,9 +164,7 @@ def train_gan(
     gc = cfg["gan"]
     variant_weights(gc["weights"], variant)  # an unknown variant fails before any data is read
     kind = gc["adversarial"]
-    dev = resolve_device(device)
-    if threads:
-        torch.set_num_threads(int(threads))
+    dev = resolve_device(device, threads)
     out_path = Path(out_path)
     seed_everything(seed)
 

@@ -90,9 +90,7 @@ def pretrain_refine(
     """Train R on all train windows; write the refine model file, CSV log and curve. Returns ``out_path``."""
     cfg = resolve_config(cfg)
     rc = cfg["refine"]
-    dev = resolve_device(device)
-    if threads:
-        torch.set_num_threads(int(threads))
+    dev = resolve_device(device, threads)
     out_path = Path(out_path)
     seed_everything(seed)
     train = load_window_set(index_path, stats_path, "train", dev)
