@@ -56,8 +56,8 @@ _USER_AGENT = "reslgan-download/1 (+python urllib)"
 _OFFLINE_HINT = (
     "If you are offline or the mirror moved, set the config key `download.source` to a local mirror folder "
     "(layout {subject:03d}/{trial}.bvh or flat {trial}.bvh) or to another URL template with {subject} and "
-    "{trial}; or skip downloading and use `sources` entries of kind `bvh_dir` (BVH already on disk) or "
-    "`synthetic`."
+    "{trial}; or skip downloading with `source: bvh_dir` (BVH files already on disk, with a labels table) or "
+    "`source: synthetic`."
 )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -29,16 +30,27 @@ class _Tee:
 
 @contextmanager
 def log_to(path: str | Path) -> Iterator[None]:
-    """Copy stderr to ``path`` for the duration; an exception's traceback lands in the log too."""
+    """Copy stderr to ``path`` for the duration.
+
+    A bad-input error (ValueError, OSError, a download error) ends the job with one ``error: ...``
+    line on the terminal and its traceback in the log only; any other exception propagates as is.
+    """
+    from reslgan.download import DownloadError
+
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as fh:
         previous = sys.stderr
         sys.stderr = _Tee(previous, fh)  # type: ignore[assignment]
         try:
             yield
+        except (ValueError, OSError, DownloadError) as exc:
+            traceback.print_exc(file=fh)
+            sys.stderr = previous
+            message = " ".join(str(exc).split())
+            print(f"error: {message}", file=previous)
+            fh.write(f"error: {message}\n")
+            raise SystemExit(1) from None
         except BaseException:
-            import traceback
-
             traceback.print_exc(file=fh)
             raise
         finally:

@@ -138,3 +138,30 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))
     jobs.pop("total", None)
     assert jobs == {"train_gan": "3", "evaluate": "1"}, jobs
+
+
+def test_cmu_source_from_a_local_mirror(tmp_path: Path, shared_mocap: Path) -> None:
+    """The default source kind, with a local mirror folder standing in for the public one."""
+    work = _workdir(tmp_path)
+    overlay = work / "mirror.yaml"
+    overlay.write_text(
+        f"download:\n  source: {shared_mocap / 'cmu' / 'mb2010'}\n  trials:\n"
+        "    - {trial: '12_01', action: walk, style: neutral}\n    - {trial: '13_29', action: other, style: neutral}\n"
+    )
+    _snakemake(work, "--until", "prepare", "--configfile", str(overlay))
+    with open(work / "data" / "catalog.tsv") as fh:
+        rows = list(csv.DictReader(fh, delimiter="\t"))
+    assert [(r["clip"], r["fps"]) for r in rows] == [("cmu__12_01", "120"), ("cmu__13_29", "120")]
+    lock = (work / "data" / "raw" / "cmu" / "download.lock").read_text()
+    assert "14b0b93891225d3589c6e495a901d388952ab078776adff6c5d10b09c7416d88" in lock  # 12_01's sha256
+
+
+def test_offline_download_is_one_clear_error(tmp_path: Path) -> None:
+    work = _workdir(tmp_path)
+    overlay = work / "offline.yaml"
+    overlay.write_text("download:\n  source: 'http://127.0.0.1:9/{trial}.bvh'\n  retries: 0\n  timeout_s: 2\n")
+    with pytest.raises(AssertionError) as failed:
+        _snakemake(work, "--until", "download", "--configfile", str(overlay))
+    errors = [line for line in str(failed.value).splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1 and "download.source" in errors[0]
+    assert not (work / "data" / "catalog.tsv").exists()
