@@ -11,18 +11,17 @@ Nothing is dropped or corrected: every frame, channel and End Site in the file e
 
 from __future__ import annotations
 
-import contextlib
 import io
 import math
 import os
 import re
-import tempfile
 import warnings
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from reslgan.atomic import atomic_output
 from reslgan.motion import Motion
 from reslgan.skeleton import Skeleton
 
@@ -523,24 +522,14 @@ def dumps(motion: Motion) -> str:
 
 
 def write(motion: Motion, path: str | os.PathLike) -> None:
-    """Write the clip atomically: a temp file in the same folder, then ``os.replace``."""
+    """Write the clip atomically (reslgan.atomic: a temp file in the same folder, fsynced, then renamed)."""
     path = Path(path)
     header = _header_text(motion)
     frames = _frame_matrix(motion)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(header)
-            for a in range(0, frames.shape[0], _WRITE_CHUNK_ROWS):
-                fh.write(_format_rows(frames[a : a + _WRITE_CHUNK_ROWS]))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path, fsync=True) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(header)
+        for a in range(0, frames.shape[0], _WRITE_CHUNK_ROWS):
+            fh.write(_format_rows(frames[a : a + _WRITE_CHUNK_ROWS]))
 
 
 def _fmt(x: float) -> str:

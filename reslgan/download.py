@@ -15,7 +15,6 @@ import json
 import os
 import re
 import shutil
-import tempfile
 import time
 import urllib.error
 import urllib.parse
@@ -26,6 +25,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from reslgan.atomic import atomic_output
 from reslgan.cmu_index import CmuIndexError, format_trial_id, parse_trial_id
 
 __all__ = [
@@ -388,17 +388,9 @@ def read_lock(lock_path: Path) -> dict[str, dict]:
 
 def write_lock(lock_path: Path, entries: dict[str, dict]) -> None:
     """Write the lock file atomically (temp file in the same folder, then os.replace), keys sorted."""
-    lock_path = Path(lock_path)
-    lock_path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=lock_path.name + ".", suffix=".tmp", dir=lock_path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(entries, fh, indent=2, sort_keys=True)
-            fh.write("\n")
-        os.replace(tmp, lock_path)
-    except BaseException:
-        _unlink(Path(tmp))
-        raise
+    with atomic_output(lock_path, fsync=True) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(entries, fh, indent=2, sort_keys=True)
+        fh.write("\n")
 
 
 # --- many trials -------------------------------------------------------------------------------------------

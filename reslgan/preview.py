@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reslgan.atomic import atomic_output
 from reslgan.skeleton import CANONICAL, CANONICAL_PARENTS
 
 _LEFT_COLOUR, _RIGHT_COLOUR, _CENTRE_COLOUR = "#1f77b4", "#d62728", "#333333"
@@ -78,11 +79,6 @@ def _frame_indices(n_frames: int, fps: float, preview_fps: float, max_seconds: f
     frames = np.arange(0, n_frames, step)
     keep = max(1, int(max_seconds * fps / step))
     return frames[:keep]
-
-
-def _temp_beside(path: Path) -> Path:
-    """A temporary name in the same folder that keeps the suffix (writers pick the format from it)."""
-    return path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
 
 
 def preview_targets(path: str | os.PathLike, mp4: bool | None = None) -> list[Path]:
@@ -181,16 +177,10 @@ def write_preview(
 
     written = []
     for target in targets:
-        tmp = _temp_beside(target)
         writer = FFMpegWriter(fps=shown_fps) if target.suffix.lower() == ".mp4" else _palette_writer(shown_fps)
-        try:
-            with writer.saving(fig, str(tmp), dpi):
-                for t in frames:
-                    draw(int(t))
-                    writer.grab_frame()
-            os.replace(tmp, target)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        with atomic_output(target) as tmp, writer.saving(fig, str(tmp), dpi):
+            for t in frames:
+                draw(int(t))
+                writer.grab_frame()
         written.append(target)
     return written

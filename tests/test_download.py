@@ -398,7 +398,7 @@ def test_lock_verifies_and_catches_changes(server: FaultServer, tmp_path: Path) 
     assert list(data) == ["07_01", "137_16"] and list(data["07_01"]) == ["fetched_at", "sha256", "size", "url"]
     assert data["07_01"]["sha256"] == sha(a) and data["137_16"]["size"] == len(b)
     assert data["07_01"]["url"] == server.url("/007/07_01.bvh")
-    assert not list(tmp_path.glob("*.tmp"))  # atomic write leaves no temp file
+    assert not list(tmp_path.glob("*tmp*"))  # atomic write leaves no temp file
 
     n = len(server.log)
     rows = download_trials(["07_01", "137_16"], source, out, lock, **FAST)
