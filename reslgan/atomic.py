@@ -6,8 +6,9 @@ the final name (a reader, or Snakemake, would take it for complete).
 
 from __future__ import annotations
 
+import csv
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -40,3 +41,11 @@ def write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` to ``path`` atomically."""
     with atomic_output(path) as tmp:
         tmp.write_text(text)
+
+
+def write_tsv(path: str | os.PathLike, rows: Iterable[dict], fields: tuple[str, ...]) -> None:
+    """Write rows as a tab-separated table with exactly ``fields`` as columns, atomically."""
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields, delimiter="\t", lineterminator="\n", extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)

@@ -20,7 +20,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from reslgan import bvh, features, retarget
-from reslgan.atomic import atomic_output
+from reslgan.atomic import write_tsv
 from reslgan.clips import Clip, write_store
 from reslgan.shards import ShardSummary, write_shards
 
@@ -59,14 +59,6 @@ def read_table(path: Path) -> list[dict[str, str]]:
     if not rows:
         raise DataError(f"{path}: labels table has no rows")
     return rows
-
-
-def write_table(path: Path, rows: Iterable[dict], fields: tuple[str, ...]) -> None:
-    """Write a TSV atomically with exactly ``fields`` as columns."""
-    with atomic_output(path) as tmp, open(tmp, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields, delimiter="\t", lineterminator="\n", extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
 
 
 def catalog_from_table(
@@ -166,7 +158,7 @@ def prepare_batch(
                 raise DataError(f"{stage} failed (on_bad_input: fail): {exc}") from exc
             rejects.append({"file": row["path"], "stage": stage, "reason": _one_line(exc)})
     write_store(clips, store_path)
-    write_table(rejects_path, rejects, REJECT_FIELDS)
+    write_tsv(rejects_path, rejects, REJECT_FIELDS)
     return BatchSummary(len(clips), len(rejects), int(sum(c.n_frames for c in clips)))
 
 
@@ -176,7 +168,7 @@ def merge_rejects(tables: Iterable[Path], out_path: Path) -> int:
     for path in tables:
         if Path(path).is_file() and Path(path).stat().st_size:
             rows.extend(csv.DictReader(open(path, newline=""), delimiter="\t"))
-    write_table(out_path, rows, REJECT_FIELDS)
+    write_tsv(out_path, rows, REJECT_FIELDS)
     return len(rows)
 
 

@@ -13,7 +13,6 @@ the clip names and the seed.
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from reslgan.atomic import atomic_output
+from reslgan.atomic import atomic_output, write_tsv
 from reslgan.clips import LABEL_FIELDS, iter_clips
 
 STD_FLOOR = 1e-3
@@ -131,7 +130,7 @@ def write_shards(
     columns = ["shard", "row", "clip", *LABEL_FIELDS, "start", "split"]
     table = pa.table({c: [row[c] for row in rows] for c in columns})
     _atomic(out_dir / "index.parquet", lambda p: pq.write_table(table, p))
-    _atomic(out_dir / "excluded.tsv", lambda p: _write_tsv(p, excluded, ("file", "stage", "reason")))
+    write_tsv(out_dir / "excluded.tsv", excluded, ("file", "stage", "reason"))
     counts = {s: int(sum(row["split"] == s for row in rows)) for s in SPLITS}
     return ShardSummary(len(rows), len(clip_styles), len(excluded), n_shards, counts)
 
@@ -176,13 +175,6 @@ def _write_shard(path: Path, windows: np.ndarray, contacts: np.ndarray) -> None:
             fh.create_dataset("contacts", data=contacts, chunks=(1, *contacts.shape[1:]))
 
     _atomic(path, write)
-
-
-def _write_tsv(path: Path, rows: list[dict], fields: tuple[str, ...]) -> None:
-    with open(path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields, delimiter="\t", lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(rows)
 
 
 def _atomic_npz(path: Path, **arrays: np.ndarray) -> None:

@@ -12,7 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from reslgan import cmu_index, download
-from reslgan.dataset import CATALOG_FIELDS, REJECT_FIELDS, catalog_from_table, write_table
+from reslgan.atomic import write_tsv
+from reslgan.dataset import CATALOG_FIELDS, REJECT_FIELDS, catalog_from_table
 
 
 def cmu_catalog(
@@ -37,8 +38,8 @@ def cmu_catalog(
              "subject": f"cmu{cmu_index.parse_trial_id(result['trial'])[0]:02d}",
              "skeleton": spec.get("skeleton", "auto"), "fps": f"{cmu_index.capture_fps(result['trial'], index):g}"}
         )  # fmt: skip
-    write_table(catalog_path, rows, CATALOG_FIELDS)
-    write_table(rejects_path, rejects, REJECT_FIELDS)
+    write_tsv(catalog_path, rows, CATALOG_FIELDS)
+    write_tsv(rejects_path, rejects, REJECT_FIELDS)
     return len(rows)
 
 
@@ -48,8 +49,8 @@ def dir_catalog(cfg: dict, catalog_path: Path, rejects_path: Path, styles: list[
         Path(cfg["labels"]), Path(cfg["root"]) if cfg.get("root") else None, styles=styles,
         style_map=cfg.get("style_map"), skeleton_aliases=cfg.get("skeleton_aliases"),
     )  # fmt: skip
-    write_table(catalog_path, rows, CATALOG_FIELDS)
-    write_table(rejects_path, kept_out, REJECT_FIELDS)
+    write_tsv(catalog_path, rows, CATALOG_FIELDS)
+    write_tsv(rejects_path, kept_out, REJECT_FIELDS)
     return len(rows)
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from reslgan import bvh, dataset
+from reslgan.atomic import write_tsv
 from reslgan.clips import Clip, load_clips, write_store
 from reslgan.shards import load_index, load_stats, load_windows, split_clips, window_starts, write_shards
 
@@ -99,7 +100,7 @@ def test_prepare_batch_rejects_bad_files_and_keeps_good(tmp_path: Path, shared_m
     labels = _labels(tmp_path / "labels.tsv", rows)
     catalog, kept_out = dataset.catalog_from_table(labels)
     assert kept_out == []
-    dataset.write_table(tmp_path / "catalog.tsv", catalog, dataset.CATALOG_FIELDS)
+    write_tsv(tmp_path / "catalog.tsv", catalog, dataset.CATALOG_FIELDS)
     summary = dataset.prepare_batch(tmp_path / "catalog.tsv", 0, 1, tmp_path / "store.h5", tmp_path / "rej.tsv",
                                     progress=False)  # fmt: skip
     assert (summary.clips, summary.rejected) == (1, 3)
