@@ -133,6 +133,10 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     assert any(n.startswith("fig5_time_") for n in figures) and any(n.startswith("fig6_spectrum_") for n in figures)
     assert list((ev / "samples").rglob("*.bvh")) and list((ev / "samples").rglob("*.gif"))
 
+    # Snakemake's own report picks up the evaluation figures and report.html
+    _snakemake(work, "--report", "sm_report.html", "--configfile", "config/ci.yaml")
+    assert (work / "sm_report.html").stat().st_size > 100_000
+
     # -R train_gan reruns the GANs and what depends on them, nothing upstream
     proc = _snakemake(work, "results/eval", "-n", "--configfile", "config/ci.yaml", "-R", "train_gan")
     jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))

@@ -13,9 +13,9 @@ if config["source"] == "cmu":
             raw_dir=lambda wildcards, output: os.path.dirname(output.lock),
             on_bad_input=config["on_bad_input"],
         log:
-            "logs/download.log",
+            data_path("logs/download.log"),
         benchmark:
-            "benchmarks/download.tsv"
+            data_path("benchmarks/download.tsv")
         script:
             "../scripts/download.py"
 
@@ -32,9 +32,9 @@ elif config["source"] == "bvh_dir":
             cfg=config["bvh_dir"],
             styles=config["styles"],
         log:
-            "logs/catalog.log",
+            data_path("logs/catalog.log"),
         benchmark:
-            "benchmarks/catalog.tsv"
+            data_path("benchmarks/catalog.tsv")
         script:
             "../scripts/catalog.py"
 
@@ -51,9 +51,9 @@ else:
             raw_dir=lambda wildcards, output: os.path.dirname(output.labels),
             seed=config["seed"],
         log:
-            "logs/synthesize.log",
+            data_path("logs/synthesize.log"),
         benchmark:
-            "benchmarks/synthesize.tsv"
+            data_path("benchmarks/synthesize.tsv")
         script:
             "../scripts/synthesize.py"
 
@@ -70,9 +70,9 @@ rule prepare:
         fps=config["fps"],
         on_bad_input=config["on_bad_input"],
     log:
-        "logs/prepare_{batch}.log",
+        data_path("logs/prepare_{batch}.log"),
     benchmark:
-        "benchmarks/prepare_{batch}.tsv"
+        data_path("benchmarks/prepare_{batch}.tsv")
     script:
         "../scripts/prepare.py"
 
@@ -90,8 +90,8 @@ rule shards:
         split=config["split"],
         seed=config["seed"],
     log:
-        "logs/shards.log",
+        data_path("logs/shards.log"),
     benchmark:
-        "benchmarks/shards.tsv"
+        data_path("benchmarks/shards.tsv")
     script:
         "../scripts/shards.py"

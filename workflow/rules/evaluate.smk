@@ -10,7 +10,12 @@ rule evaluate:
         models=expand(results_path("models/gan_{variant}.pt"), variant=VARIANTS),
         rejects=data_path("rejects.tsv"),
     output:
-        directory(results_path("eval")),
+        report(
+            directory(results_path("eval")),
+            patterns=["figures/{name}.png", "report.html"],
+            caption="../report/evaluate.rst",
+            category="Evaluation",
+        ),
     params:
         variants=VARIANTS,
         cfg=config["evaluate"],
@@ -18,8 +23,8 @@ rule evaluate:
         seed=config["seed"],
     threads: 2
     log:
-        "logs/evaluate.log",
+        results_path("logs/evaluate.log"),
     benchmark:
-        "benchmarks/evaluate.tsv"
+        results_path("benchmarks/evaluate.tsv")
     script:
         "../scripts/evaluate.py"

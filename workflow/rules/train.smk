@@ -16,9 +16,9 @@ rule pretrain_refine:
     resources:
         **gpu_resources("refine_mem_mb"),
     log:
-        "logs/pretrain_refine.log",
+        results_path("logs/pretrain_refine.log"),
     benchmark:
-        "benchmarks/pretrain_refine.tsv"
+        results_path("benchmarks/pretrain_refine.tsv")
     script:
         "../scripts/pretrain_refine.py"
 
@@ -39,8 +39,8 @@ rule train_gan:
     resources:
         **gpu_resources("gan_mem_mb"),
     log:
-        "logs/train_gan_{variant}.log",
+        results_path("logs/train_gan_{variant}.log"),
     benchmark:
-        "benchmarks/train_gan_{variant}.tsv"
+        results_path("benchmarks/train_gan_{variant}.tsv")
     script:
         "../scripts/train_gan.py"
