@@ -1,5 +1,5 @@
 # Overlay: run the pipeline on the real files in ../shared/mocap (CMU, Xia, m21 and Bandai folders),
-# labels from its MANIFEST.tsv. `snakemake -j2 --configfile config/shared.yaml results/eval`.
+# labels from its MANIFEST.tsv. `snakemake -j2 results/eval --configfile config/shared.yaml`.
 # 97 % of these files are Bandai Namco Research data under CC BY-NC 4.0 (non-commercial use only).
 source: bvh_dir
 data_dir: data/shared
