@@ -173,11 +173,6 @@ def canonical_projection(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     return _fk(quats, root), quats, root
 
 
-def canonical_positions(positions: np.ndarray) -> np.ndarray:
-    """Positions projected onto the canonical skeleton: FK of the IK solution (bone directions kept)."""
-    return canonical_projection(positions)[0]
-
-
 def stylize_clip(
     model: TrainedModel,
     positions: np.ndarray,
