@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 JOBS ?= 2
 
-.PHONY: install test eval lint bench clean
+.PHONY: install test test-blender test-slurm eval lint bench clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "reslgan needs Python >= 3.11 (found " + sys.version.split()[0] + "); set PYTHON=python3.11")'
@@ -21,6 +21,28 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -ra
 
+# make test-blender: Blender's own BVH importer against our FK (tests/test_blender.py, marker `blender`).
+# The `blender` extra's bpy (Python 3.11 only, ~1 GB with its numpy<2 pin) goes into its own venv so the
+# project's NumPy is left alone; the X11/GL libraries bpy links are apt-installed only if ldd misses one.
+BLENDER_PYTHON ?= $(BIN)/python
+BLENDER_VENV ?= $(VENV)/blender
+BPY_APT := libx11-6 libxext6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libsm6 libice6 libgl1
+
+test-blender: $(STAMP)
+	@$(BLENDER_PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "bpy needs Python 3.11 (found " + sys.version.split()[0] + "); set BLENDER_PYTHON=python3.11")'
+	test -x $(BLENDER_VENV)/bin/python || $(BLENDER_PYTHON) -m venv $(BLENDER_VENV)
+	$(BLENDER_VENV)/bin/python -m pip install -q "$$($(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["blender"])')"
+	! ldd $(BLENDER_VENV)/lib/python3.11/site-packages/bpy/__init__.so | grep 'not found' || \
+		{ apt-get update -q && apt-get install -y -q --no-install-recommends $(BPY_APT); }
+	RESLGAN_BPY_PYTHON=$(abspath $(BLENDER_VENV))/bin/python $(BIN)/python -m pytest -q -ra -m blender tests/test_blender.py
+
+# make test-slurm (root and apt; not part of `make test`): the CI workflow through workflow/profiles/slurm on the
+# SLURM that answers, else on a single-node one it installs, starts and stops; every job must go through sbatch,
+# metrics equal a local run's, a scancelled training job resumes to the same weights (tools/slurm/test_slurm.sh).
+test-slurm: $(STAMP)
+	$(BIN)/python -m pip install -q "$$($(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["slurm"])')"
+	BIN=$(abspath $(BIN)) bash tools/slurm/test_slurm.sh
+
 eval: $(STAMP)
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake -j$(JOBS) results/eval
 
@@ -31,6 +53,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/parse.py
 	$(BIN)/python bench/train_step.py
 	$(BIN)/python bench/stylize.py
+	$(BIN)/python bench/stream.py
 
 clean:
 	rm -rf data results logs benchmarks .snakemake

@@ -9,7 +9,8 @@ on_bad_input: skip      # skip: bad files go to data/rejects.tsv and the run goe
 data_jobs: 2            # the catalogue is split into this many prepare jobs (each batches many files)
 gpu: 1                  # GPU rules ask for resources gpu=1 (give --resources gpu=N to share N cards)
 styles: null            # keep only these styles (null: all); others are listed in the rejects table
-variants: [full, no_recon, no_refine]
+variants: [full, no_recon, no_refine]   # GAN variants to train and compare (reslgan/presets/variants.yaml has more)
+seeds: [0, 1, 2]        # training seeds of the headline table (target results/seeds/summary.md; not part of results/eval)
 
 source: cmu             # cmu | bvh_dir | synthetic
 
@@ -90,4 +91,13 @@ resources:
   refine_mem_mb: 2000
   gan_mem_mb: 2000       # fits a 4 GB GTX card with the default preset
 
-evaluate: {}
+evaluate: {}            # keys and defaults: reslgan/presets/evaluate.yaml
+
+# Batch stylization by the workflow (target results/stylized): every BVH of `inputs` (files or folders) into every
+# style (null: all the model knows), with the `variant` model; OUT/<style>/<name>.bvh plus index.tsv and rejects.tsv.
+stylize:
+  inputs: []
+  styles: null
+  variant: full
+  skeleton: auto
+  fix_feet: true

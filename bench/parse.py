@@ -9,6 +9,8 @@ the compared calls are interleaved file by file so background load hits both sid
 2. ``reslgan.bvh.read`` against ``bvhio.readAsBvh`` on a subset spread across folders (goal: >= 6x faster).
 3. Ours read + FK + retarget + features against ``bvhio.readAsHierarchy`` on that subset (goal >= 20x).
 4. ``reslgan.bvh.dumps`` output speed.
+5. The ``reslgan.rotations`` kernels kept in numpy, against the fastest scipy ``Rotation`` call that does
+   the same, at the retarget path's shapes (600 frames, 22 joints): the reason they are not scipy.
 """
 
 from __future__ import annotations
@@ -108,6 +110,55 @@ def pipelines() -> dict[str, Callable[[Path], object]]:
     return out
 
 
+def rotation_kernels(reps: int) -> list[tuple[str, str, str, str]]:
+    """Section 5: best-of-``reps`` time of each numpy kernel and of its scipy equivalent, interleaved."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from reslgan import rotations as rot
+
+    rng = np.random.default_rng(0)
+    t, j = 600, 22
+    euler = rng.uniform(-180.0, 180.0, (t, j, 3))
+    quats = rot.euler_to_quat(euler, "ZYX")
+    mats = rot.quat_to_matrix(quats[:, :21])
+    times = np.arange(t // 2) * 2.0 + 0.5  # fractional input frames of 300 output frames
+    i0 = np.floor(times).astype(np.int64)
+    alpha = (times - i0)[:, None]
+
+    def scipy_euler() -> object:
+        try:  # scipy >= 1.17 takes (T, J, 3) at once, faster than the flat (T*J, 3) call
+            return Rotation.from_euler("ZYX", euler, degrees=True).as_quat()
+        except ValueError:
+            return Rotation.from_euler("ZYX", euler.reshape(-1, 3), degrees=True).as_quat()
+
+    cases = {
+        "quat_multiply (600, 4)": (
+            lambda: rot.quat_multiply(quats[:, 1], quats[:, 2]),
+            lambda: (Rotation.from_quat(quats[:, 1]) * Rotation.from_quat(quats[:, 2])).as_quat(),
+        ),
+        "euler_to_quat (600, 22, 3)": (lambda: rot.euler_to_quat(euler, "ZYX"), scipy_euler),
+        "matrix_to_quat (600, 21, 3, 3)": (
+            lambda: rot.matrix_to_quat(mats),
+            lambda: Rotation.from_matrix(mats.reshape(-1, 3, 3)).as_quat(),
+        ),
+        "slerp (300, 22, 4)": (
+            lambda: rot.slerp(quats[i0], quats[i0 + 1], alpha),
+            lambda: [Slerp(np.arange(t), Rotation.from_quat(quats[:, k]))(times) for k in range(j)],
+        ),
+    }
+    rows = []
+    for name, (ours, theirs) in cases.items():
+        best = [np.inf, np.inf]
+        for _ in range(reps):
+            for k, fn in enumerate((ours, theirs)):
+                start = time.perf_counter()
+                fn()
+                best[k] = min(best[k], time.perf_counter() - start)
+        rows.append((f"rotations.{name}", f"{best[0] * 1e3:.3f} ms", f"scipy {best[1] * 1e3:.3f} ms",
+                     f"scipy {best[1] / best[0]:.1f}x slower"))  # fmt: skip
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--limit", type=int, default=40, help="files in the bvhio subset (default 40)")
@@ -118,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
 
     shared = find_shared()
     if shared is None:
-        print(f"SKIPPED: no shared mocap folder (looked in {', '.join(map(str, CANDIDATES))})")
+        print(f"SKIPPED sections 1-4: no shared mocap folder (looked in {', '.join(map(str, CANDIDATES))})")
+        print_kernels(rotation_kernels(max(20, args.reps)))
         return 0
     with open(shared / "MANIFEST.tsv", newline="") as fh:
         rel_all = [row["relpath"] for row in csv.DictReader(fh, delimiter="\t")]
@@ -174,12 +226,22 @@ def main(argv: list[str] | None = None) -> int:
     t = timed(motions, {"dumps": bvh.dumps}, args.reps)
     mb_out = sum(len(bvh.dumps(m)) for m in motions) / 1e6
     rows.append(("reslgan.bvh.dumps", f"{len(motions)} ({mb_out:.1f} MB out)", f"{mb_out / t['dumps']:.1f}", "-"))
+    kernels = rotation_kernels(max(20, args.reps))
 
     widths = [max(len(r[k]) for r in rows + [("what", "files", "MB/s", "ratio")]) for k in range(4)]
     print(f"shared mocap: {shared}; best of {args.reps} runs per file ({args.bvhio_reps} in the bvhio rows)")
     for r in [("what", "files", "MB/s", "ratio"), tuple("-" * w for w in widths), *rows]:
         print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)))
+    print_kernels(kernels)
     return 0
+
+
+def print_kernels(rows: list[tuple[str, str, str, str]]) -> None:
+    """Section 5 as its own table (its columns are times, not the MB/s of sections 1-4)."""
+    print("\n5. numpy kernels of reslgan.rotations vs scipy Rotation (best of runs)")
+    widths = [max(len(r[k]) for r in rows) for k in range(4)]
+    for r in rows:
+        print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)))
 
 
 if __name__ == "__main__":

@@ -1,15 +1,19 @@
 """Frames per second of stylization (G + R + decode + IK) versus the Gram-matrix baseline, on one clip.
 
-Goals: the network path at >= 200x real time at 60 fps on 2 CPU cores (>= 12,000 frames/s), and >= 100x
-faster than the Gram optimisation on the same clip. Stages are timed separately (best and median of
-``--repeat`` runs after a warm-up; frames/s from the best) at each ``--threads`` setting; the load average is
-printed because on a shared 2-core box OpenMP threads that spin while waiting can slow batch-1
-LSTMs by 10x. Without ``--model`` an untrained model of the ``--preset`` layer sizes is built and
-saved/loaded through the real model-file format (speed depends on the layer sizes, not the weights).
+Goals: the network path at >= 200x real time at 60 fps on 2 CPU cores (>= 12,000 frames/s), >= 100x
+faster than the Gram optimisation on the same clip, and whole files (read -> retarget -> G -> R -> IK ->
+foot fix -> IK -> write) of a batch of 50 real clips at >= 500x real time on 2 cores (``--batch``: the
+batch command's throughput with 1 and 2 worker processes, printed beside the single-file figure).
+Stages are timed separately (best and median of ``--repeat`` runs after a warm-up; frames/s from the best)
+at each ``--threads`` setting; the load average is printed because on a shared 2-core box OpenMP threads
+that spin while waiting can slow batch-1 LSTMs by 10x. Without ``--model`` an untrained model of the
+``--preset`` layer sizes is built and saved/loaded through the real model-file format (speed depends on the
+layer sizes, not the weights).
 
     python bench/stylize.py                                   # default preset, CMU 12_01, 1 and 2 threads
     python bench/stylize.py --model results/models/gan_full.pt --clip some.bvh --threads 2
     python bench/stylize.py --preset paper --gram-iterations 300
+    python bench/stylize.py --model results/models/gan_full.pt --batch 50 --threads 1
 """
 
 from __future__ import annotations
@@ -124,6 +128,25 @@ def bench(
     return {k: (best, median, n / best) for k, (best, median) in r.items()}
 
 
+def batch_clips(n: int) -> list[Path]:
+    """The first ``n`` real Bandai-2 neutral clips (walks, turns, runs) of ../shared/mocap, by name."""
+    folder = REPO.parent / "shared" / "mocap" / "styled" / "bandai2"
+    return sorted(folder.glob("dataset-2_*_normal_*.bvh"))[:n]
+
+
+def bench_batch(model_path: Path, style: str, n: int, out_dir: Path) -> list[tuple[int, float, int]]:
+    """(jobs, seconds, frames written) of ``stylize_batch`` over ``n`` real clips, for 1 and 2 worker processes."""
+    clips = batch_clips(n)
+    if not clips:
+        return []
+    rows = []
+    for jobs in (1, 2):
+        t0 = time.perf_counter()
+        result = stylize.stylize_batch(model_path, [style], clips, out_dir / f"batch{jobs}", progress=False, jobs=jobs)
+        rows.append((jobs, time.perf_counter() - t0, result.frames))
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--model", type=Path, help="trained GAN model file (default: an untrained --preset model)")
@@ -134,6 +157,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--gram-iterations", type=int, default=300, help="Adam iterations (baselines default 300)")
     parser.add_argument("--gram-repeat", type=int, default=2, help="timed Gram runs after a warm-up run")
+    parser.add_argument("--batch", type=int, default=0, help="also time the batch command on N real clips")
     args = parser.parse_args()
 
     positions, clip_name, clip_path = load_clip(args.clip)
@@ -165,6 +189,19 @@ def main() -> None:
                   f"(goal >= 12,000 frames/s = 200x) {'OK' if net_fps >= 12000 else 'BELOW GOAL'}")  # fmt: skip
             print(f"  network path vs Gram baseline: {net_fps / gram_fps:,.0f}x faster "
                   f"(goal >= 100x) {'OK' if net_fps / gram_fps >= 100 else 'BELOW GOAL'}")  # fmt: skip
+            if "stylize_file (whole)" in res:
+                whole = res["stylize_file (whole)"][2]
+                print(f"  single file, whole (read ... write): {whole:,.0f} frames/s = {whole / FPS:,.0f}x real time")
+        if args.batch:
+            model_path = args.model or tmp / "m.pt"
+            rows = bench_batch(model_path, style, args.batch, tmp)
+            if not rows:
+                print("\nbatch: no real clips in ../shared/mocap/styled/bandai2 (skipped)")
+            for jobs, seconds, frames in rows:
+                x = frames / FPS / seconds
+                print(f"\nbatch of {args.batch} real clips, {jobs} worker process(es): {frames} frames in "
+                      f"{seconds:.2f} s = {x:,.0f}x real time (goal >= 500x on 2 cores) "
+                      f"{'OK' if x >= 500 else 'BELOW GOAL'}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,8 @@ style distance" of any method's output to a style's real clips.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 import numpy as np
 import torch
@@ -44,7 +45,7 @@ def gram_matrix(acts: torch.Tensor | Sequence[torch.Tensor]) -> torch.Tensor | l
     return [gram_matrix(a) for a in acts]
 
 
-def _normalise(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> torch.Tensor:
+def _standardised(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> torch.Tensor:
     f = np.asarray(features, dtype=np.float32)
     if f.ndim != 2 or f.shape[1] != np.shape(mean)[-1] or f.shape[0] < 2:
         raise ValueError(f"features must be (T >= 2, {np.shape(mean)[-1]}), got {f.shape}")
@@ -59,7 +60,7 @@ def style_grams(refine_model, mean: np.ndarray, std: np.ndarray, exemplars: Sequ
     net = _refine_net(refine_model)
     total: list[torch.Tensor] | None = None
     for ex in exemplars:
-        grams = [g[0] for g in gram_matrix(net.encode(_normalise(ex, mean, std)))]
+        grams = [g[0] for g in gram_matrix(net.encode(_standardised(ex, mean, std)))]
         total = grams if total is None else [a + b for a, b in zip(total, grams, strict=True)]
     return [g / len(exemplars) for g in total]
 
@@ -70,27 +71,44 @@ def _style_term(grams: list[torch.Tensor], targets: list[torch.Tensor]) -> torch
     return torch.stack(parts).mean()
 
 
-@torch.no_grad()
-def gram_style_distance(
-    refine_model, mean: np.ndarray, std: np.ndarray, features_a: np.ndarray, features_b_list: Sequence[np.ndarray]
-) -> float:
-    """Relative Gram distance of clip ``a`` (T, 66) to the mean Gram of clips ``b`` (unnormalised features).
+class GramStyle:
+    """A style's mean Gram matrices, computed once, and the Gram style distance of any clip to them.
 
     Per encoder level ``|G_a - mean_b G_b|_F / |mean_b G_b|_F``, averaged over levels: 0 for the same
     channel statistics, ~1 for unrelated ones. Scale-free, so levels of different widths weigh the same.
     """
-    net = _refine_net(refine_model)
+
+    def __init__(self, refine_model, mean: np.ndarray, std: np.ndarray, exemplars: Sequence[np.ndarray]) -> None:
+        self.net = _refine_net(refine_model)
+        self.mean, self.std = mean, std
+        with _eval_mode(self.net):
+            self.targets = style_grams(self.net, mean, std, exemplars)
+
+    @torch.no_grad()
+    def distance(self, features: np.ndarray) -> float:
+        """Relative Gram distance of a clip (T, 66) (unnormalised features) to this style."""
+        with _eval_mode(self.net):
+            grams = [g[0] for g in gram_matrix(self.net.encode(_standardised(features, self.mean, self.std)))]
+        dist = [torch.linalg.norm(g - t) / torch.linalg.norm(t).clamp_min(1e-12)
+                for g, t in zip(grams, self.targets, strict=True)]  # fmt: skip
+        return float(torch.stack(dist).mean())
+
+
+@contextmanager
+def _eval_mode(net: nn.Module) -> Iterator[None]:
     was_training = net.training
     net.eval()
     try:
-        targets = style_grams(net, mean, std, features_b_list)
-        grams = [g[0] for g in gram_matrix(net.encode(_normalise(features_a, mean, std)))]
+        yield
     finally:
         net.train(was_training)
-    dist = [
-        torch.linalg.norm(g - t) / torch.linalg.norm(t).clamp_min(1e-12) for g, t in zip(grams, targets, strict=True)
-    ]
-    return float(torch.stack(dist).mean())
+
+
+def gram_style_distance(
+    refine_model, mean: np.ndarray, std: np.ndarray, features_a: np.ndarray, features_b_list: Sequence[np.ndarray]
+) -> float:
+    """Relative Gram distance of clip ``a`` (T, 66) to the mean Gram of clips ``b`` (see ``GramStyle``)."""
+    return GramStyle(refine_model, mean, std, features_b_list).distance(features_a)
 
 
 def gram_stylize(
@@ -129,7 +147,7 @@ def gram_stylize(
     requires = [p.requires_grad for p in net.parameters()]
     net.eval().requires_grad_(False)
     try:
-        content = _normalise(content_features, mean, std)
+        content = _standardised(content_features, mean, std)
         targets = style_grams(net, mean, std, style_exemplars)
         with torch.no_grad():
             content_acts = net.encode(content)

@@ -8,6 +8,7 @@ subcommands that need them.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -22,8 +23,11 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     motion = bvh.read(args.file)
     try:
         family = retarget.detect_family(motion.skeleton)
-    except retarget.RetargetError:
-        family = "unknown (pass a joint map with --skeleton)"
+    except retarget.RetargetError as exc:
+        hint = "(pass a joint map with --skeleton)"
+        family = f"unknown {hint}"
+        if exc.closest:  # a near miss: say which family and which canonical joints were not found
+            family = f"unknown, closest {exc.closest}, missing {', '.join(exc.missing)} {hint}"
     n_channels = sum(len(c) for c in motion.channels)
     print(f"file:     {args.file}")
     print(f"joints:   {motion.n_joints} ({n_channels} channels, {len(motion.skeleton.end_sites)} end sites)")
@@ -35,12 +39,11 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def _cmd_features(args: argparse.Namespace) -> int:
-    from reslgan import bvh, features, retarget
+    from reslgan import features, retarget
     from reslgan.atomic import atomic_output
     from reslgan.skeleton import CANONICAL
 
-    motion = retarget.drop_tpose_frame(bvh.read(args.file))
-    result = retarget.retarget(motion, skeleton=args.skeleton, fps=args.fps)
+    result = retarget.load_canonical(args.file, args.skeleton, args.fps)
     positions = result.positions
     with atomic_output(args.output) as tmp, open(tmp, "wb") as fh:
         np.savez(
@@ -105,13 +108,53 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
         for style in stylize.list_styles(args.model):
             print(style)
         return 0
-    if not args.input or not args.output or not args.style:
-        raise ValueError("stylize needs --style STYLE, an input BVH and -o OUT.bvh (or --list-styles)")
-    report = stylize.stylize_file(
-        args.model, args.style, args.input, args.output, skeleton=args.skeleton, fix_feet=args.fix_feet,
-        preview=args.preview,
-    )  # fmt: skip
-    print(report.summary() if hasattr(report, "summary") else report)
+    if not args.inputs or not args.output or not args.style:
+        raise ValueError("stylize needs --style STYLE, input BVH file(s) or folder(s) and -o OUT (or --list-styles)")
+    styles = list(dict.fromkeys(args.style))
+    out = Path(args.output)
+    single = len(args.inputs) == 1 and len(styles) == 1 and Path(args.inputs[0]).is_file() and (
+        out.suffix.lower() == ".bvh" and not out.is_dir())  # fmt: skip
+    if single:
+        report = stylize.stylize_file(
+            args.model, styles[0], args.inputs[0], out, skeleton=args.skeleton, fix_feet=args.fix_feet,
+            preview=args.preview, fps=args.fps,
+        )  # fmt: skip
+        print(report.summary())
+        return 0
+    if args.preview:
+        raise ValueError("--preview works with one input file and one style (OUT.bvh); leave it out for batches")
+    if out.suffix.lower() == ".bvh":
+        raise ValueError(f"{out}: with several inputs or styles, -o is an output folder (files go to "
+                         "OUT/<style>/<input name>.bvh)")  # fmt: skip
+    model = stylize.load_model(args.model)
+
+    def report_error(path: str, message: str) -> None:
+        from tqdm import tqdm
+
+        tqdm.write(f"error: {message}", file=sys.stderr)
+
+    result = stylize.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
+                                   fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs)  # fmt: skip
+    seconds = max(result.seconds, 1e-9)
+    print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "
+          f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.frames / model.fps / seconds:.0f}x "
+          "real time)")  # fmt: skip
+    return EXIT_BAD_INPUT if result.failed else 0
+
+
+def _cmd_judge(args: argparse.Namespace) -> int:
+    from reslgan import features, retarget
+    from reslgan.evaluate.classifiers import load_classifier
+
+    clf = load_classifier(Path(args.classifier))
+    fps = float(clf.meta.get("fps", 60.0))
+    print(f"{args.classifier}: {clf.label} classifier ({clf.meta.get('channels', 'all')} channels) over "
+          f"{', '.join(clf.classes)}, {clf.window}-frame windows at {fps:g} fps")  # fmt: skip
+    for path in args.files:
+        target = retarget.load_canonical(path, args.skeleton, fps)
+        name, probs = clf.predict_clip(features.encode(target.positions, fps))
+        top = sorted(zip(clf.classes, probs, strict=True), key=lambda cp: -cp[1])[:3]
+        print(f"{path}\t{name}\t" + "  ".join(f"{c} {p:.2f}" for c, p in top))
     return 0
 
 
@@ -144,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="output .bvh")
     p.set_defaults(func=_cmd_reconstruct)
 
-    p = sub.add_parser("download", help="download CMU BVH trials (resumable, checksummed, locked)",
+    p = sub.add_parser("download", help="download CMU BVH trials (checksummed, retrying, locked)",
                        description="Download CMU trials from a URL template or a local mirror folder.")
     p.add_argument("trials", nargs="+", help="trial ids such as 07_01 137_16")
     p.add_argument("--source", required=True, help="URL template with {subject} and {trial}, or a mirror folder")
@@ -163,16 +206,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_synth)
 
-    p = sub.add_parser("stylize", help="stylize a neutral BVH into a target style",
-                       description="Run a trained Res-LGAN model on any BVH the data stages accept and write the "
-                       "stylized motion as BVH on the canonical skeleton.")
-    p.add_argument("input", nargs="?", help="input BVH")
-    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.pt)")
-    p.add_argument("--style", help="target style (see --list-styles)")
-    p.add_argument("-o", "--output", help="output BVH")
+    p = sub.add_parser("judge", help="which style (or action) a trained judge reads in BVH files",
+                       description="Classify BVH files with a judge the evaluation trained and saved "
+                       "(results/eval/classifiers/style.pt, style_pose.pt or action.pt): the predicted class and "
+                       "the three most likely classes with their probabilities, one line per file.")
+    p.add_argument("files", nargs="+", metavar="FILE", help="BVH file(s), e.g. stylize outputs")
+    p.add_argument("--classifier", required=True, help="a classifier file under results/eval/classifiers/")
     p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
-    p.add_argument("--preview", help="write a side-by-side GIF (input | output)")
-    p.add_argument("--fix-feet", action="store_true", help="lock feet during the input's contacts")
+    p.set_defaults(func=_cmd_judge)
+
+    p = sub.add_parser("stylize", help="stylize neutral BVH files into target styles",
+                       description="Run a trained Res-LGAN model on BVH files the data stages accept (any supported "
+                       "skeleton, any length) and write the stylized motion as BVH on the canonical skeleton. The "
+                       "input's root path, speed and foot contacts are kept. One input and one style: -o OUT.bvh. "
+                       "Several inputs (files or folders, searched for *.bvh) or styles: -o OUTDIR, files go to "
+                       "OUTDIR/<style>/<input name>.bvh; a bad input is reported and skipped, and the exit status is "
+                       "2 at the end if any failed.")
+    p.add_argument("inputs", nargs="*", metavar="INPUT", help="input BVH file(s) or folder(s)")
+    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.pt)")
+    p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
+    p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
+    p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
+    p.add_argument("--fps", type=float, default=None, help="output frame rate (default: the model's)")
+    p.add_argument("--preview", help="write a side-by-side GIF (input | output); one input and one style only")
+    p.add_argument("--fix-feet", action=argparse.BooleanOptionalAction, default=True,
+                   help="lock the feet during the input's contacts (default on; --no-fix-feet to turn it off)")
+    p.add_argument("--jobs", "-j", type=int, default=min(2, os.cpu_count() or 1),
+                   help="worker processes for several inputs (default: 2, or 1 on a 1-CPU machine); the files are "
+                   "the same for any number")
     p.add_argument("--list-styles", action="store_true", help="print the styles the model knows and exit")
     p.set_defaults(func=_cmd_stylize)
     return parser
@@ -180,12 +241,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``reslgan`` console script; returns the exit status."""
-    from reslgan.download import DownloadError
-
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (ValueError, OSError, DownloadError) as exc:
+    except (ValueError, OSError) as exc:  # BVHError, RetargetError, DownloadError are among these
         print(f"error: {_message(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

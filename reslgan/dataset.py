@@ -113,13 +113,9 @@ def _skeleton_spec(value: str, aliases: dict[str, str], root: Path, where: str) 
 
 def prepare_clip(row: dict[str, str], fps: float) -> Clip:
     """Read, clean, retarget and encode one catalogue row (raises BVHError / RetargetError / DataError)."""
-    motion = bvh.read(row["path"])
-    motion = retarget.drop_tpose_frame(motion)
     fps_in = float(row["fps"]) if row.get("fps") else None
-    result = retarget.retarget(motion, skeleton=row.get("skeleton") or "auto", fps=fps, fps_in=fps_in)
+    result = retarget.load_canonical(row["path"], row.get("skeleton") or "auto", fps, fps_in)
     positions = result.positions
-    if len(positions) < 2:
-        raise DataError(f"{row['path']}: only {len(positions)} frame(s) after resampling to {fps:g} fps")
     return Clip(
         name=row["clip"],
         features=features.encode(positions, fps),

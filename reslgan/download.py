@@ -1,29 +1,31 @@
-"""Resumable, checksummed, locked download of CMU BVH trials from a URL template or a local mirror.
+"""Checksummed, locked download of CMU BVH trials from a URL template or a local mirror, through pooch.
 
-Why: the CMU mirror is ~800 MB over flaky links, so a download must survive drops (HTTP Range resume),
-never leave a half or wrong file where the pipeline reads (always ``.part`` + ``os.replace``), reject what
-is not BVH (HTML error pages) and pin every trial's sha256 in a lock file so a rerun, or a different
-mirror, yields byte-identical inputs. Standard library only (urllib), plus tqdm for the progress bar.
+Why: the pipeline must read byte-identical inputs on every run and never a half or wrong file. pooch does
+the HTTP part (timeouts, retries, progress bar, a temporary file moved into place only after its sha256
+matched). This module adds what is ours: ``download.lock`` as pooch's registry (the first download records
+sha256 + size, every rerun verifies them), rejecting a body that is not BVH (an HTML error page) before it is
+moved into place, local mirror folders and ``file://`` templates, and errors that name the trial and, when
+the source cannot be reached, the config key to change. No HTTP Range resume (pooch has none): a dropped
+connection re-downloads that one file, and CMU trials are small (0.02-3.4 MB in shared/mocap/cmu/mb2010).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
-import http.client
 import json
+import logging
 import os
-import re
 import shutil
-import time
-import urllib.error
+import sys
 import urllib.parse
 import urllib.request
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
-from tqdm import tqdm
+import pooch
+import requests
+import urllib3.exceptions
 
 from reslgan.atomic import atomic_output
 from reslgan.cmu_index import CmuIndexError, format_trial_id, parse_trial_id
@@ -32,14 +34,10 @@ __all__ = [
     "DEFAULT_SOURCE",
     "DownloadError",
     "SourceUnreachableError",
-    "FetchResult",
-    "fetch",
-    "copy_local",
     "resolve_source",
     "download_trials",
     "read_lock",
     "write_lock",
-    "sha256_file",
 ]
 
 DEFAULT_SOURCE = "https://raw.githubusercontent.com/una-dinosauria/cmu-mocap/master/data/{subject:03d}/{trial}.bvh"
@@ -52,7 +50,9 @@ MIRROR_LAYOUTS = (
 )
 CHUNK = 64 * 1024
 _HEAD_BYTES = 512
-_USER_AGENT = "reslgan-download/1 (+python urllib)"
+# pooch's folder inside out_dir. Not out_dir itself: pooch takes a file already there (with no known hash) as
+# done, so an unlocked trial would never be fetched, and a failed fetch must leave an old <trial>.bvh alone.
+_STAGING = ".incoming"
 _OFFLINE_HINT = (
     "If you are offline or the mirror moved, set the config key `download.source` to a local mirror folder "
     "(layout {subject:03d}/{trial}.bvh or flat {trial}.bvh) or to another URL template with {subject} and "
@@ -61,8 +61,11 @@ _OFFLINE_HINT = (
 )
 
 
-class DownloadError(RuntimeError):
-    """A trial could not be fetched or verified; the message names the URL/file and the reason."""
+class DownloadError(OSError):
+    """A trial could not be fetched or verified; the message names the trial, URL or file and the reason.
+
+    An OSError, so reslgan.logs and reslgan.cli report it as one ``error:`` line without importing this module.
+    """
 
     def __init__(self, message: str, *, url: str | None = None, status: int | None = None) -> None:
         super().__init__(message)
@@ -71,271 +74,123 @@ class DownloadError(RuntimeError):
 
 
 class SourceUnreachableError(DownloadError):
-    """The host could not be reached at all (DNS, refused, connect timeout) after every retry."""
-
-
-@dataclass(frozen=True)
-class FetchResult:
-    """What ``fetch``/``copy_local`` put at ``path``; ``resumed`` is True when an HTTP Range resume was used."""
-
-    path: Path
-    sha256: str
-    size: int
-    resumed: bool
-
-
-class _Retryable(Exception):
-    """One failed attempt that may succeed later; ``kind`` is connect/timeout/dropped/truncated/http."""
-
-    def __init__(self, kind: str, message: str) -> None:
-        super().__init__(message)
-        self.kind = kind
-
-
-# --- small helpers -----------------------------------------------------------------------------------------
-
-
-def sha256_file(path: Path) -> str:
-    """Hex sha256 of a file, read in 1 MiB blocks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def _part_path(dest: Path) -> Path:
-    return dest.with_suffix(dest.suffix + ".part")
-
-
-def _unlink(path: Path) -> None:
-    try:
-        path.unlink()
-    except FileNotFoundError:
-        pass
+    """No connection could be opened at all (DNS, refused, connect timeout) on any attempt."""
 
 
 def _bvh_head_problem(head: bytes) -> str | None:
     """None if ``head`` (the first bytes of a file) looks like BVH, else a short description of what it is."""
-    text = head[3:] if head.startswith(b"\xef\xbb\xbf") else head
-    stripped = text.lstrip()
+    stripped = head.removeprefix(b"\xef\xbb\xbf").lstrip()
     if stripped.startswith(b"HIERARCHY"):
         return None
     if not stripped:
         return "an empty body" if not head else "only whitespace"
     snippet = stripped[:60].decode("utf-8", errors="replace")
-    if re.match(rb"(?i)<(!doctype|html|head|body|\?xml)", stripped):
+    if stripped[:1] == b"<" and stripped[1:15].lower().startswith((b"!doctype", b"html", b"head", b"body", b"?xml")):
         return f"an HTML/XML page starting {snippet!r}"
     return f"content starting {snippet!r}, not 'HIERARCHY'"
 
 
-def _finalize(part: Path, dest: Path, what: str, expected_sha256: str | None, resumed: bool) -> FetchResult:
-    """Check the finished ``.part`` (BVH head, sha256) and move it onto ``dest``; delete it on any failure."""
-    with open(part, "rb") as fh:
-        head = fh.read(_HEAD_BYTES)
-    problem = _bvh_head_problem(head)
+def _check_bvh(path: Path | str, what: str) -> None:
+    with open(path, "rb") as fh:
+        problem = _bvh_head_problem(fh.read(_HEAD_BYTES))
     if problem is not None:
-        _unlink(part)
         raise DownloadError(f"{what} is not a BVH file: got {problem}", url=what)
-    digest = sha256_file(part)
-    if expected_sha256 is not None and digest != expected_sha256.lower():
-        _unlink(part)
-        raise DownloadError(
-            f"{what}: sha256 mismatch: expected {expected_sha256.lower()}, got {digest} (file discarded)", url=what
-        )
-    size = part.stat().st_size
-    os.replace(part, dest)
-    return FetchResult(dest, digest, size, resumed)
 
 
-# --- fetch -------------------------------------------------------------------------------------------------
+# --- HTTP, through pooch -----------------------------------------------------------------------------------
 
 
-def fetch(
-    url: str,
-    dest: Path,
-    *,
-    timeout: float = 30,
-    retries: int = 4,
-    backoff: float = 1.0,
-    progress: bool = True,
-    expected_sha256: str | None = None,
-) -> FetchResult:
-    """Download ``url`` (http, https or file://) to ``dest`` atomically, resuming a leftover ``dest.part``.
+class _BvhDownloader:
+    """pooch's HTTPDownloader plus what pooch cannot know, run on its temporary file before the move.
 
-    Retries (``retries`` extra attempts, sleeping ``backoff * 2**k`` s) on connection errors, socket timeouts
-    (``timeout`` applies to the connect and to every read), 5xx/408/429 and bodies shorter than
-    Content-Length; other 4xx fail at once. The body must start with ``HIERARCHY`` (after an optional BOM and
-    whitespace) and match ``expected_sha256`` when given; otherwise the ``.part`` is deleted and
-    DownloadError raised. Nothing is ever written at ``dest`` except by the final ``os.replace``.
-    Raises SourceUnreachableError when every attempt failed to connect (DNS failure, refused, unreachable).
+    A 4xx other than 408/429 fails at once (pooch retries every request error), and a body that is not BVH is
+    rejected at once (a retry would get the same page). Both raise DownloadError, which pooch does not retry.
     """
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    scheme = urllib.parse.urlsplit(url).scheme.lower()
-    if scheme == "file":
-        src = Path(urllib.request.url2pathname(urllib.parse.urlsplit(url).path))
-        return copy_local(src, dest, expected_sha256=expected_sha256)
-    if scheme not in ("http", "https"):
-        raise DownloadError(f"unsupported URL scheme {scheme!r} in {url!r} (use http, https or file)", url=url)
 
-    part = _part_path(dest)
-    attempts = max(0, int(retries)) + 1
-    failures: list[_Retryable] = []
-    restarts = 0
-    while len(failures) < attempts:
-        if failures:
-            time.sleep(min(backoff * 2 ** (len(failures) - 1), 60.0))
+    def __init__(self, timeout: float, progress: bool) -> None:
+        self._http = pooch.HTTPDownloader(progressbar=progress, chunk_size=CHUNK, timeout=timeout)
+
+    def __call__(self, url: str, output_file: str, pup: pooch.Pooch | None) -> None:
         try:
-            outcome = _attempt(url, part, timeout=timeout, progress=progress, desc=dest.name,
-                               expected_sha256=expected_sha256)
-        except _Retryable as exc:
-            failures.append(exc)
-            continue
-        if outcome == "restart":
-            # The .part was stale (server rejected our Range): start over without counting a failure.
-            restarts += 1
-            if restarts > 2:
-                _unlink(part)
-                raise DownloadError(f"{url}: server keeps rejecting resumed downloads", url=url)
-            continue
-        return _finalize(part, dest, url, expected_sha256, resumed=outcome == "resumed")
-
-    last = failures[-1]
-    if all(f.kind == "connect" for f in failures):
-        raise SourceUnreachableError(f"could not reach {url} after {attempts} attempt(s): {last}", url=url)
-    reasons = "; ".join(f"attempt {i + 1}: {f}" for i, f in enumerate(failures))
-    if last.kind == "timeout":
-        msg = f"{url}: timed out (no data for {timeout:g} s), gave up after {attempts} attempt(s) ({reasons})"
-    else:
-        msg = f"{url}: download failed after {attempts} attempt(s) ({reasons})"
-    if part.exists():
-        msg += f"; the partial data in {part} is resumed on the next run"
-    raise DownloadError(msg, url=url)
-
-
-def _parse_content_range(value: str | None) -> tuple[int | None, int | None]:
-    """``"bytes 100-199/200" -> (100, 200)``, ``"bytes */200" -> (None, 200)``; unknown parts are None."""
-    if not value:
-        return None, None
-    m = re.match(r"\s*bytes\s+(?:(\d+)-\d+|\*)/(\d+|\*)", value)
-    if not m:
-        return None, None
-    start = int(m.group(1)) if m.group(1) is not None else None
-    total = int(m.group(2)) if m.group(2) != "*" else None
-    return start, total
-
-
-def _attempt(url: str, part: Path, *, timeout: float, progress: bool, desc: str,
-             expected_sha256: str | None) -> str:
-    """One HTTP request. Returns "fresh"/"resumed" when ``part`` is complete, "restart" to start over."""
-    offset = part.stat().st_size if part.exists() else 0
-    headers = {"User-Agent": _USER_AGENT, "Accept-Encoding": "identity"}
-    if offset:
-        headers["Range"] = f"bytes={offset}-"
-    request = urllib.request.Request(url, headers=headers)
-    try:
-        response = urllib.request.urlopen(request, timeout=timeout)
-    except urllib.error.HTTPError as exc:
-        status = exc.code
-        content_range = exc.headers.get("Content-Range") if exc.headers else None
-        exc.close()
-        if status == 416 and offset:
-            _, total = _parse_content_range(content_range)
-            if total == offset:
-                return "resumed"  # .part already complete; _finalize verifies it
-            if total is None and expected_sha256 and sha256_file(part) == expected_sha256.lower():
-                return "resumed"
-            _unlink(part)
-            return "restart"
-        if status >= 500 or status in (408, 429):
-            raise _Retryable("http", f"HTTP {status} {exc.reason}") from exc
-        _unlink(part)
-        raise DownloadError(f"{url}: HTTP {status} {exc.reason}", url=url, status=status) from exc
-    except urllib.error.URLError as exc:
-        # Raised while connecting (DNS, refused, connect timeout, TLS): the host is not reachable.
-        raise _Retryable("connect", f"cannot connect: {exc.reason}") from exc
-    except TimeoutError as exc:
-        raise _Retryable("timeout", f"no response within {timeout:g} s") from exc
-    except (http.client.HTTPException, ConnectionError, OSError) as exc:
-        raise _Retryable("dropped", f"connection failed before the response: {exc!r}") from exc
-
-    with response:
-        status = response.status
-        length_header = response.headers.get("Content-Length")
-        length = int(length_header) if length_header and length_header.isdigit() else None
-        if status == 206 and offset:
-            start, _ = _parse_content_range(response.headers.get("Content-Range"))
-            if start is not None and start != offset:
-                _unlink(part)
-                return "restart"
-            mode, outcome = "ab", "resumed"
-        elif status == 200:
-            mode, outcome, offset = "wb", "fresh", 0  # a 200 to a Range request: server ignored it, restart
-        else:
-            _unlink(part)
-            raise DownloadError(f"{url}: unexpected HTTP status {status} to a GET", url=url, status=status)
-
-        received = 0
-        head = b""
-        checked = outcome == "resumed"  # a resumed .part was checked when its first bytes arrived
-        bar = tqdm(total=(offset + length) if length is not None else None, initial=offset, unit="B",
-                   unit_scale=True, unit_divisor=1024, desc=desc, disable=not progress, leave=False)
-        try:
-            with open(part, mode) as fh:
-                while True:
-                    try:
-                        chunk = response.read1(CHUNK)  # what arrived: keep it even if the next read stalls
-                    except TimeoutError as exc:
-                        raise _Retryable("timeout", f"read stalled for {timeout:g} s after "
-                                                    f"{offset + received} bytes") from exc
-                    except (http.client.HTTPException, ConnectionError, OSError) as exc:
-                        raise _Retryable("dropped", f"connection dropped after {offset + received} bytes: "
-                                                    f"{exc!r}") from exc
-                    if not chunk:
-                        break
-                    if not checked:
-                        head += chunk[:_HEAD_BYTES]
-                        stripped = head.removeprefix(b"\xef\xbb\xbf").lstrip()
-                        if len(stripped) >= len(b"HIERARCHY") or len(head) >= _HEAD_BYTES:
-                            checked = True
-                            problem = _bvh_head_problem(head)
-                            if problem is not None:
-                                raise DownloadError(f"{url} is not a BVH file: got {problem}", url=url)
-                    fh.write(chunk)
-                    received += len(chunk)
-                    bar.update(len(chunk))
-                fh.flush()
-                os.fsync(fh.fileno())
-        except DownloadError:
-            _unlink(part)
+            self._http(url, output_file, pup)
+        except requests.HTTPError as exc:
+            response = exc.response
+            if response is not None and 400 <= response.status_code < 500 and response.status_code not in (408, 429):
+                raise DownloadError(f"{url}: HTTP {response.status_code} {response.reason}", url=url,
+                                    status=response.status_code) from exc  # fmt: skip
             raise
-        finally:
-            bar.close()
-        if length is not None and received < length:
-            raise _Retryable("truncated", f"body truncated: got {received} of {length} bytes")
-        return outcome
+        _check_bvh(output_file, url)
+
+
+def _unreachable(exc: requests.RequestException) -> bool:
+    """True when the connection itself failed (DNS, refused, connect timeout): the source is unreachable."""
+    if isinstance(exc, requests.ConnectTimeout):
+        return True
+    reason = getattr(exc.args[0], "reason", None) if exc.args else None
+    return isinstance(exc, requests.ConnectionError) and isinstance(reason, urllib3.exceptions.NewConnectionError)
+
+
+def _timed_out(exc: requests.RequestException) -> bool:
+    """True for a read timeout, before the headers (ReadTimeout) or mid-body (requests wraps it otherwise)."""
+    return isinstance(exc, requests.Timeout) or bool(
+        exc.args and isinstance(exc.args[0], urllib3.exceptions.ReadTimeoutError)
+    )
+
+
+@contextmanager
+def _pooch_log_to_stderr() -> Iterator[None]:
+    """Point pooch's log handler at the current sys.stderr (it binds the one of import time), so its
+    "Downloading ..." and retry lines reach a job's log through reslgan.logs."""
+    handlers = [h for h in pooch.get_logger().handlers if isinstance(h, logging.StreamHandler)]
+    previous = [h.setStream(sys.stderr) for h in handlers]
+    try:
+        yield
+    finally:
+        for handler, stream in zip(handlers, previous, strict=True):
+            if stream is not None:
+                handler.setStream(stream)
+
+
+def _fetch_http(url: str, dest: Path, known_sha256: str | None, *, timeout: float, retries: int,
+                progress: bool) -> None:
+    """Download ``url`` to ``dest`` through pooch; ``known_sha256`` (from the lock) must match when given."""
+    staging = dest.parent / _STAGING
+    (staging / dest.name).unlink(missing_ok=True)  # left by a killed run: fetch again rather than trust it
+    pup = pooch.create(path=staging, base_url="", registry={dest.name: known_sha256}, urls={dest.name: url},
+                       retry_if_failed=retries)  # fmt: skip
+    attempts = f"{retries + 1} attempt(s)"
+    try:
+        with _pooch_log_to_stderr():
+            os.replace(pup.fetch(dest.name, downloader=_BvhDownloader(timeout, progress)), dest)
+    except requests.RequestException as exc:
+        if _unreachable(exc):
+            reason = getattr(exc.args[0], "reason", exc)  # urllib3's error; its cause is the socket's
+            raise SourceUnreachableError(f"could not reach {url} after {attempts}: cannot connect: "
+                                         f"{reason.__cause__ or reason}", url=url) from exc  # fmt: skip
+        if _timed_out(exc):
+            raise DownloadError(f"{url}: timed out (no data for {timeout:g} s) after {attempts}", url=url) from exc
+        raise DownloadError(f"{url}: download failed after {attempts}: {exc}", url=url) from exc
+    except ValueError as exc:  # pooch's hash check against the lock; the download is already deleted
+        raise DownloadError(f"{url}: does not match the lock: {exc}", url=url) from exc
+    finally:
+        with suppress(OSError):
+            staging.rmdir()  # only when empty
 
 
 # --- local mirror ------------------------------------------------------------------------------------------
 
 
-def copy_local(src: Path, dest: Path, *, expected_sha256: str | None = None) -> FetchResult:
-    """Copy a BVH from a local mirror to ``dest`` through ``dest.part`` with the same checks as ``fetch``."""
-    src, dest = Path(src), Path(dest)
+def _copy_local(src: Path, dest: Path, known_sha256: str | None) -> None:
+    """Copy a BVH from a local mirror to ``dest`` through a temporary file, with the same checks as HTTP."""
     if not src.is_file():
         raise DownloadError(f"{src}: not found in the local mirror", url=str(src))
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    part = _part_path(dest)
-    try:
-        with open(src, "rb") as fin, open(part, "wb") as fout:
-            shutil.copyfileobj(fin, fout, CHUNK)
-            fout.flush()
-            os.fsync(fout.fileno())
-    except OSError as exc:
-        _unlink(part)
-        raise DownloadError(f"{src}: cannot copy to {part}: {exc}", url=str(src)) from exc
-    return _finalize(part, dest, str(src), expected_sha256, resumed=False)
+    with atomic_output(dest, fsync=True) as tmp:
+        shutil.copyfile(src, tmp)
+        _check_bvh(tmp, str(src))
+        digest = pooch.file_hash(str(tmp))
+        if known_sha256 is not None and digest != known_sha256:
+            raise DownloadError(f"{src}: sha256 mismatch: expected {known_sha256}, got {digest} (file discarded)",
+                                url=str(src))  # fmt: skip
 
 
 def resolve_source(source: str, trial: str) -> str:
@@ -365,6 +220,20 @@ def resolve_source(source: str, trial: str) -> str:
         if cand.is_file():
             return str(cand)
     return str(candidates[0])
+
+
+def _fetch(url: str, dest: Path, known_sha256: str | None, *, timeout: float, retries: int,
+           progress: bool) -> str:
+    """Put ``url`` (http, https, file:// or a path) at ``dest``; returns the URL to record in the lock."""
+    scheme = urllib.parse.urlsplit(url).scheme.lower() if "://" in url else ""
+    if scheme in ("http", "https"):
+        _fetch_http(url, dest, known_sha256, timeout=timeout, retries=retries, progress=progress)
+        return url
+    if scheme not in ("", "file"):
+        raise DownloadError(f"unsupported URL scheme {scheme!r} in {url!r} (use http, https or file)", url=url)
+    src = Path(urllib.request.url2pathname(urllib.parse.urlsplit(url).path)) if scheme else Path(url)
+    _copy_local(src, dest, known_sha256)
+    return url if scheme else src.resolve().as_uri()
 
 
 # --- lock file ---------------------------------------------------------------------------------------------
@@ -399,7 +268,7 @@ def write_lock(lock_path: Path, entries: dict[str, dict]) -> None:
 def _row(trial: str, path: Path | None, status: str, *, sha256: str = "", size: int = 0, url: str = "",
          reason: str = "") -> dict:
     return {"trial": trial, "path": str(path) if path else "", "sha256": sha256, "size": size,
-            "status": status, "url": url, "reason": reason}
+            "status": status, "url": url, "reason": reason}  # fmt: skip
 
 
 def download_trials(
@@ -411,7 +280,6 @@ def download_trials(
     on_bad_input: str = "fail",
     timeout: float = 30,
     retries: int = 4,
-    backoff: float = 1.0,
     progress: bool = True,
 ) -> list[dict]:
     """Make ``out_dir/<trial>.bvh`` exist and match ``lock_path`` for every CMU trial id ("07_01").
@@ -419,10 +287,12 @@ def download_trials(
     ``source``: URL template (default DEFAULT_SOURCE), ``file://`` template, or local mirror folder/template.
     A file on disk that is in the lock is only verified (size + sha256); a locked trial whose file is missing
     is re-fetched and must match the locked sha256; anything else is fetched and added to the lock (rewritten
-    atomically after each new trial). Returns one row per trial: trial, path, sha256, size, status
-    ("cached", "fetched" or "rejected"), url, reason. ``on_bad_input="skip"`` turns a per-trial failure
-    (404, not BVH, checksum) into a "rejected" row; "fail" raises DownloadError. An unreachable source, a
-    missing mirror folder or a bad template always raises, with a hint to change config `download.source`.
+    atomically after each new trial). ``timeout`` (s) applies to the connect and to every read; ``retries``
+    extra attempts follow a 5xx, a dropped connection or a timeout, after 1, 2, 3 ... s (pooch's schedule).
+    Returns one row per trial: trial, path, sha256, size, status ("cached", "fetched" or "rejected"), url,
+    reason. ``on_bad_input="skip"`` turns a per-trial failure (404, not BVH, checksum) into a "rejected" row;
+    "fail" raises DownloadError. An unreachable source, a missing mirror folder or a bad template always
+    raises, with a hint to change config `download.source`.
     """
     if on_bad_input not in ("fail", "skip"):
         raise ValueError(f"on_bad_input must be 'fail' or 'skip', got {on_bad_input!r}")
@@ -443,8 +313,7 @@ def download_trials(
         url = resolve_source(source, tid)
         try:
             if dest.is_file() and entry is not None:
-                size = dest.stat().st_size
-                digest = sha256_file(dest)
+                size, digest = dest.stat().st_size, pooch.file_hash(str(dest))
                 if size != int(entry["size"]) or digest != entry["sha256"]:
                     raise DownloadError(
                         f"{dest}: CMU trial {tid} changed since it was locked in {lock_path}: expected "
@@ -453,14 +322,8 @@ def download_trials(
                     )
                 rows.append(_row(tid, dest, "cached", sha256=digest, size=size, url=entry.get("url", "")))
                 continue
-            kwargs = {"timeout": timeout, "retries": retries, "backoff": backoff, "progress": progress}
-            expected = entry["sha256"] if entry is not None else None
-            if "://" in url:
-                result = fetch(url, dest, expected_sha256=expected, **kwargs)
-                locked_url = url
-            else:
-                result = copy_local(Path(url), dest, expected_sha256=expected)
-                locked_url = Path(url).resolve().as_uri()
+            locked_url = _fetch(url, dest, entry["sha256"] if entry else None, timeout=timeout, retries=retries,
+                                progress=progress)  # fmt: skip
         except SourceUnreachableError as exc:
             raise SourceUnreachableError(
                 f"download source {source!r} could not be reached for CMU trial {tid}: {exc}. {_OFFLINE_HINT}",
@@ -473,12 +336,9 @@ def download_trials(
             if f"trial {tid}" not in str(exc):
                 raise DownloadError(f"CMU trial {tid}: {exc}", url=exc.url, status=exc.status) from exc
             raise
-        lock[tid] = {
-            "url": locked_url,
-            "sha256": result.sha256,
-            "size": result.size,
-            "fetched_at": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        }
+        digest, size = pooch.file_hash(str(dest)), dest.stat().st_size
+        lock[tid] = {"url": locked_url, "sha256": digest, "size": size,
+                     "fetched_at": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}  # fmt: skip
         write_lock(lock_path, lock)
-        rows.append(_row(tid, dest, "fetched", sha256=result.sha256, size=result.size, url=locked_url))
+        rows.append(_row(tid, dest, "fetched", sha256=digest, size=size, url=locked_url))
     return rows

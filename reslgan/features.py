@@ -31,13 +31,16 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from reslgan.rotations import rotate_about
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 
 N_JOINTS = len(CANONICAL_NAMES)
-N_FEATURES = 3 * N_JOINTS + 3
-#: Columns of one feature frame.
-POSITIONS = slice(0, 3 * N_JOINTS)
-TURN = 3 * N_JOINTS
+N_POSE = 3 * N_JOINTS
+N_FEATURES = N_POSE + 3
+#: Columns of one feature frame: the local pose, then the three root velocities.
+POSITIONS = slice(0, N_POSE)
+ROOT = slice(N_POSE, N_FEATURES)
+TURN = N_POSE
 FORWARD = TURN + 1
 SIDEWAYS = TURN + 2
 
@@ -77,9 +80,7 @@ def _check_fps(fps: float) -> float:
 
 def rotate_y(vectors: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rotate (..., 3) vectors about +Y by ``angle`` (radians, broadcast over the leading axes)."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
-    return np.stack([c * x + s * z, np.broadcast_to(y, (c * x).shape), c * z - s * x], axis=-1)
+    return rotate_about(vectors, angle, "Y")
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -99,15 +100,15 @@ def facing_directions(positions: np.ndarray, fps: float,
     across = 0.5 * ((p[:, _LEFT_UP_LEG] - p[:, _RIGHT_UP_LEG]) + (p[:, _LEFT_ARM] - p[:, _RIGHT_ARM]))
     # across x up = (-a_z, 0, a_x): already on the floor.
     facing = np.stack([-across[:, 2], np.zeros(len(p)), across[:, 0]], axis=-1)
-    facing = _normalise(facing, "raw facing")
+    facing = _unit_rows(facing, "raw facing")
     sigma = facing_sigma_s * fps
     if sigma > 0:
         facing = gaussian_filter1d(facing, sigma, axis=0, mode="nearest")
-        facing = _normalise(facing, "smoothed facing")
+        facing = _unit_rows(facing, "smoothed facing")
     return facing
 
 
-def _normalise(v: np.ndarray, what: str) -> np.ndarray:
+def _unit_rows(v: np.ndarray, what: str) -> np.ndarray:
     norm = np.linalg.norm(v, axis=-1, keepdims=True)
     bad = np.flatnonzero(norm[:, 0] < 1e-9)
     if bad.size:

@@ -32,18 +32,16 @@ class _Tee:
 def log_to(path: str | Path) -> Iterator[None]:
     """Copy stderr to ``path`` for the duration.
 
-    A bad-input error (ValueError, OSError, a download error) ends the job with one ``error: ...``
-    line on the terminal and its traceback in the log only; any other exception propagates as is.
+    A bad-input error (ValueError or OSError, which reslgan.download.DownloadError is) ends the job with one
+    ``error: ...`` line on the terminal and its traceback in the log only; any other exception propagates as is.
     """
-    from reslgan.download import DownloadError
-
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as fh:
         previous = sys.stderr
         sys.stderr = _Tee(previous, fh)  # type: ignore[assignment]
         try:
             yield
-        except (ValueError, OSError, DownloadError) as exc:
+        except (ValueError, OSError) as exc:
             traceback.print_exc(file=fh)
             sys.stderr = previous
             message = " ".join(str(exc).split())

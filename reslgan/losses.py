@@ -2,8 +2,17 @@
 
 The reconstruction loss keeps the stylised motion M anchored to the neutral input I where style
 should not change it: root velocities (turning, forward, sideways), the integrated root
-trajectory, bone lengths (against the canonical skeleton) and joint velocities. It works on
-de-normalised features so every term is in physical units (m, m/s, rad, rad/s).
+trajectory, bone lengths (against the canonical skeleton), joint velocities, the acceleration of the
+change (``change_acceleration``) and, where the input's feet are planted, the feet (``foot_contact``:
+their world velocity, ``foot_height``: their height).
+
+Why the change's acceleration: the output's joint acceleration is at most the input's plus the change's
+(|a_in + a_change| <= |a_in| + |a_change|), so a change that accelerates little cannot make the motion
+shake, whatever the style does to posture and swing.
+It works on de-normalised features so every term is in physical units (m, m/s, rad, rad/s).
+
+Why the feet: with the root's path and speed kept, a style may change how the legs swing but not
+where a planted foot stands; a foot that moves while the input's is planted is foot skating.
 """
 
 from __future__ import annotations
@@ -14,10 +23,16 @@ import torch
 import torch.nn.functional as F
 
 from reslgan import features_torch
-from reslgan.skeleton import CANONICAL
+from reslgan.features import N_FEATURES, ROOT
+from reslgan.skeleton import CANONICAL, CONTACT_JOINTS
 
 ADVERSARIAL_KINDS = ("wgan-gp", "bce", "hinge")
-RECONSTRUCTION_TERMS = ("root_velocity", "trajectory", "bone_length", "joint_velocity")
+RECONSTRUCTION_TERMS = (
+    "root_velocity", "trajectory", "bone_length", "joint_velocity", "change_acceleration", "foot_contact",
+    "foot_height",
+)  # fmt: skip
+#: The terms that need the input's foot contacts.
+FOOT_TERMS = ("foot_contact", "foot_height")
 
 
 def _check_kind(kind: str) -> None:
@@ -70,8 +85,8 @@ class ReconstructionLoss(torch.nn.Module):
 
     def __init__(self, mean: torch.Tensor, std: torch.Tensor, fps: float) -> None:
         super().__init__()
-        self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32).reshape(66))
-        self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32).reshape(66))
+        self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32).reshape(N_FEATURES))
+        self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32).reshape(N_FEATURES))
         bones = torch.as_tensor(CANONICAL.bone_lengths()[1:], dtype=torch.float32)
         self.register_buffer("canonical_bones", bones)
         self.fps = float(fps)
@@ -79,19 +94,50 @@ class ReconstructionLoss(torch.nn.Module):
     def denormalise(self, x: torch.Tensor) -> torch.Tensor:
         return x * self.std + self.mean
 
-    def forward(self, motion: torch.Tensor, neutral: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Each term's mean squared error, keyed by ``RECONSTRUCTION_TERMS``."""
+    def forward(
+        self, motion: torch.Tensor, neutral: torch.Tensor, contacts: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """Each term's mean squared error, keyed by ``RECONSTRUCTION_TERMS`` (the foot terms only with the
+        input's ``contacts`` (B, T, 4) for LeftFoot, LeftToeBase, RightFoot, RightToeBase)."""
         m, i = self.denormalise(motion), self.denormalise(neutral)
         traj_m = features_torch.root_trajectory_torch(m, self.fps, with_heading=True)
         with torch.no_grad():
             traj_i = features_torch.root_trajectory_torch(i, self.fps, with_heading=True)
             vel_i = features_torch.joint_velocities_torch(i, self.fps)
         bones = features_torch.bone_lengths_torch(m)
-        return {
-            "root_velocity": F.mse_loss(m[..., 63:66], i[..., 63:66]),
+        terms = {
+            "root_velocity": F.mse_loss(m[..., ROOT], i[..., ROOT]),
             "trajectory": F.mse_loss(traj_m, traj_i),
             "bone_length": ((bones - self.canonical_bones) ** 2).mean(),
             "joint_velocity": F.mse_loss(features_torch.joint_velocities_torch(m, self.fps), vel_i),
+            "change_acceleration": self.change_acceleration(m, i),
+        }
+        if contacts is not None:
+            terms.update(self.feet(m, i, contacts))
+        return terms
+
+    def change_acceleration(self, m: torch.Tensor, i: torch.Tensor) -> torch.Tensor:
+        """Mean squared acceleration ((m/s^2)^2) of the local-pose change M - I (zero for T < 3)."""
+        change = features_torch.local_positions_torch(m) - features_torch.local_positions_torch(i)
+        if change.shape[1] < 3:
+            return change.new_zeros(())
+        acc = (change[:, 2:] - 2.0 * change[:, 1:-1] + change[:, :-2]) * self.fps**2
+        return (acc**2).sum(-1).mean()
+
+    def feet(self, m: torch.Tensor, i: torch.Tensor, contacts: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Planted feet of the input stay planted: world velocity (m/s)^2 over steps where the joint is in
+        contact in both frames, and height (m^2) over contact frames, output vs input."""
+        feet = list(CONTACT_JOINTS)
+        world_m = features_torch.decode_torch(m, self.fps)[:, :, feet]
+        with torch.no_grad():
+            world_i = features_torch.decode_torch(i, self.fps)[:, :, feet]
+        c = contacts.to(m.dtype)
+        step = c[:, 1:] * c[:, :-1]
+        vel = (torch.diff(world_m, dim=1) - torch.diff(world_i, dim=1)) * self.fps
+        height = world_m[..., 1] - world_i[..., 1]
+        return {
+            "foot_contact": ((vel**2).sum(-1) * step).sum() / step.sum().clamp_min(1.0),
+            "foot_height": (height**2 * c).sum() / c.sum().clamp_min(1.0),
         }
 
 

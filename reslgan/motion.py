@@ -1,8 +1,8 @@
 """A motion clip: a skeleton plus per-frame local rotations and translations, as a BVH holds them.
 
 Rotations are kept as the Euler angles (degrees) the file wrote, in each joint's own rotation order,
-so an unmodified clip writes back to the same numbers. ``rotations()`` turns them into scipy
-``Rotation`` objects for kinematics.
+so an unmodified clip writes back to the same numbers. ``rotations()`` turns them into quaternions
+(scalar-last, ``reslgan.rotations``) for kinematics.
 """
 
 from __future__ import annotations
@@ -10,12 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from reslgan.rotations import euler_to_quat, quat_to_euler
 from reslgan.skeleton import Skeleton
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
-ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 
 
 @dataclass
@@ -64,14 +63,17 @@ class Motion:
     def n_joints(self) -> int:
         return len(self.skeleton)
 
-    def rotations(self) -> np.ndarray:
-        """Local rotations as quaternions (T, J, 4), scalar-last (scipy's convention)."""
-        t, j = self.euler.shape[:2]
-        quats = np.empty((t, j, 4))
-        for order in set(self.rotation_orders):
-            cols = [k for k, o in enumerate(self.rotation_orders) if o == order]
-            rot = Rotation.from_euler(order, self.euler[:, cols].reshape(-1, 3), degrees=True)
-            quats[:, cols] = rot.as_quat().reshape(t, len(cols), 4)
+    def rotations(self, joints: np.ndarray | None = None) -> np.ndarray:
+        """Local rotations as quaternions (T, J, 4), scalar-last, of every joint or of ``joints`` only.
+
+        ``joints`` (indices) lets a caller convert only the joints it needs (iClone rigs have 100).
+        """
+        joints = np.arange(self.n_joints) if joints is None else np.asarray(joints, dtype=np.int64)
+        orders = [self.rotation_orders[j] for j in joints]
+        quats = np.empty((self.n_frames, len(joints), 4))
+        for order in set(orders):
+            cols = [k for k, o in enumerate(orders) if o == order]
+            quats[:, cols] = euler_to_quat(self.euler[:, joints[cols]], order)
         return quats
 
     def slice(self, start: int, stop: int | None = None) -> Motion:
@@ -93,7 +95,7 @@ def from_quaternions(
     """
     quats = np.asarray(quats, dtype=np.float64)
     t, j = quats.shape[:2]
-    euler = Rotation.from_quat(quats.reshape(-1, 4)).as_euler(order, degrees=True).reshape(t, j, 3)
+    euler = quat_to_euler(quats, order)
     translations = np.broadcast_to(skeleton.offsets, (t, j, 3)).copy()
     translations[:, 0] = root_positions
     rot_channels = tuple(f"{axis}rotation" for axis in order)

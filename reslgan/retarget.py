@@ -6,8 +6,10 @@ the joints are in the world. So the source is run through its own FK, the 21 can
 picked out by a joint map, scaled by leg length, and fitted onto ``CANONICAL`` by IK, which keeps the
 bone directions and gives every bone exactly its canonical length.
 
-Families (all verified on /work/shared/mocap: world Y up, right-handed, character's left on +X when
-facing +Z, so no axis or facing change is needed):
+Families, detected from joint names (world Y up, right-handed, character's left on +X when facing
++Z, so no axis or facing change is needed). The first five are verified on every file of
+/work/shared/mocap; the last three have no files there and are verified on BVH files written with
+their names, hierarchies and units by tests/test_rigs.py:
 
 ================== ====================== ===================================================
 family             folder                 notes
@@ -17,7 +19,23 @@ cmu_m21            styled/bfa_m21         21-joint CMU cut; hand index = LeftHan
 cmu_daz_friendly   cmu/daz                hip/abdomen/chest/neck/head; toe = lFoot End Site
 bandai_22j         styled/bandai1, 2      6 channels per joint, joint_Root above Hips; cm
 iclone_cc_base     cmu/iclone_cc          100/101 joints; root OFFSET is added to its positions
+mixamo             (none)                 mixamorig:Hips ...; Spine = Spine1, Spine1 = Spine2 (arms
+                                          and neck branch), Neck1 = Neck; hand index =
+                                          LeftHandMiddle1, else the LeftHand End Site; cm
+cmu_3dsmax         (none)                 CMU 3ds Max release: LeftHip = thigh, LeftShoulder =
+                                          upper arm, Chest/Chest2 = upperback/thorax, Neck =
+                                          upper neck, LFingers = hand index; CMU units
+biovision_19j      (none)                 BioVision / MotionBuilder 19 joints, no toes or
+                                          fingers: toe = LeftAnkle End Site, hand index =
+                                          LeftWrist End Site
 ================== ====================== ===================================================
+
+Joint names match with or without a namespace prefix (``mixamorig:``, ``mixamorig1:``,
+``Character1:``; everything up to the last ``:``), for the families and for joint maps alike: an
+exact name wins, else the one joint whose name without its prefix is the wanted one. No file of
+these rigs matches two families (tests check it). If a skeleton satisfied two, or nearly matched two
+equally (``detect_family`` then names the closest), the arms branching at the map's Spine1 decides,
+then more distinct source joints (fewer End Sites), then the order of ``FAMILIES``.
 """
 
 from __future__ import annotations
@@ -29,8 +47,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from reslgan.kinematics import euler_to_quat, forward_kinematics, inverse_kinematics, quat_to_matrix, resample
+from reslgan.kinematics import end_site_positions, forward_kinematics, inverse_kinematics, resample
 from reslgan.motion import Motion
+from reslgan.rotations import quat_to_matrix
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES, Skeleton, canonical_leg_length
 
 END = "/end"  # suffix of a joint-map value that names a joint's BVH End Site instead of the joint
@@ -45,23 +64,29 @@ class RetargetError(ValueError):
     """A skeleton that cannot be mapped onto the canonical one, or a bad joint map.
 
     ``missing`` lists the canonical joints that could not be found (empty for other problems).
+    ``closest`` names the family a skeleton nearly matches (``detect_family``'s near miss), else "".
     """
 
-    def __init__(self, message: str, missing: tuple[str, ...] = ()) -> None:
+    def __init__(self, message: str, missing: tuple[str, ...] = (), closest: str = "") -> None:
         super().__init__(message)
         self.missing = tuple(missing)
+        self.closest = closest
 
-    def __reduce__(self):  # keep ``missing`` across pickling (multiprocessing, snakemake)
-        return (type(self), (str(self), self.missing))
+    def __reduce__(self):  # keep ``missing`` and ``closest`` across pickling (multiprocessing, snakemake)
+        return (type(self), (str(self), self.missing, self.closest))
 
 
 def _sided(template: dict[str, str], left: str, right: str) -> dict[str, str]:
-    """Expand a map written for the left side ('{s}' in keys) to both sides."""
+    """Expand a map written for the left side ('{S}' in keys) to both sides.
+
+    In values '{s}' becomes ``left`` / ``right`` and '{L}' becomes 'L' / 'R' (CMU 3ds Max mixes
+    LeftWrist with LFingers).
+    """
     out = {}
     for key, value in template.items():
         if "{S}" in key:
-            out[key.replace("{S}", "Left")] = value.replace("{s}", left)
-            out[key.replace("{S}", "Right")] = value.replace("{s}", right)
+            out[key.replace("{S}", "Left")] = value.replace("{s}", left).replace("{L}", "L")
+            out[key.replace("{S}", "Right")] = value.replace("{s}", right).replace("{L}", "R")
         else:
             out[key] = value
     return {name: out[name] for name in CANONICAL_NAMES}
@@ -73,7 +98,12 @@ def _sided(template: dict[str, str], left: str, right: str) -> dict[str, str]:
 #:   iClone (in line with the hand, as CMU's is), and the hand's End Site on Bandai and the m21 cut.
 #:   Those End Sites have zero offset, so the hand bone has no direction there and IK keeps the hand
 #:   straight in line with the forearm (identity local rotation).
-#: - Daz has no toe joint: {S}ToeBase is the foot's End Site (the toe tip).
+#: - Daz has no toe joint: {S}ToeBase is the foot's End Site (the toe tip); nor has BioVision: the
+#:   ankle's End Site. BioVision has no fingers either: {S}HandIndex1 is the wrist's End Site.
+#: - Mixamo: Spine is Spine1 (the middle of Spine, Spine1, Spine2, as iClone's Spine01 is), Spine1 is
+#:   Spine2, where the shoulders and the neck branch. Fingers: see ALTERNATIVES.
+#: - CMU 3ds Max release (names from the ASF: lhumerus -> LeftShoulder, lfemur -> LeftHip): the same
+#:   joints as MB-2010's map (upperback = Chest, thorax = Chest2, upperneck = Neck, lfingers = LFingers).
 FAMILIES: dict[str, dict[str, str]] = {
     "cmu_mb2010_31j": _sided(
         {
@@ -118,7 +148,42 @@ FAMILIES: dict[str, dict[str, str]] = {
         },
         "L", "R",
     ),
+    "mixamo": _sided(
+        {
+            "Hips": "Hips", "{S}UpLeg": "{s}UpLeg", "{S}Leg": "{s}Leg", "{S}Foot": "{s}Foot",
+            "{S}ToeBase": "{s}ToeBase", "Spine": "Spine1", "Spine1": "Spine2", "Neck1": "Neck", "Head": "Head",
+            "{S}Arm": "{s}Arm", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}HandMiddle1",
+        },
+        "Left", "Right",
+    ),
+    "cmu_3dsmax": _sided(
+        {
+            "Hips": "Hips", "{S}UpLeg": "{s}Hip", "{S}Leg": "{s}Knee", "{S}Foot": "{s}Ankle",
+            "{S}ToeBase": "{s}Toe", "Spine": "Chest", "Spine1": "Chest2", "Neck1": "Neck", "Head": "Head",
+            "{S}Arm": "{s}Shoulder", "{S}ForeArm": "{s}Elbow", "{S}Hand": "{s}Wrist", "{S}HandIndex1": "{L}Fingers",
+        },
+        "Left", "Right",
+    ),
+    "biovision_19j": _sided(
+        {
+            "Hips": "Hips", "{S}UpLeg": "{s}Hip", "{S}Leg": "{s}Knee", "{S}Foot": "{s}Ankle",
+            "{S}ToeBase": "{s}Ankle" + END, "Spine": "Chest", "Spine1": "Chest2", "Neck1": "Neck", "Head": "Head",
+            "{S}Arm": "{s}Shoulder", "{S}ForeArm": "{s}Elbow", "{S}Hand": "{s}Wrist",
+            "{S}HandIndex1": "{s}Wrist" + END,
+        },
+        "Left", "Right",
+    ),
 }  # fmt: skip
+
+#: Per family, canonical joint -> further source joints tried in turn when the one in FAMILIES is absent:
+#: Mixamo rigs exported without fingers end the hand in an End Site.
+ALTERNATIVES: dict[str, dict[str, tuple[str, ...]]] = {
+    "mixamo": {"LeftHandIndex1": ("LeftHand" + END,), "RightHandIndex1": ("RightHand" + END,)},
+}
+
+#: A skeleton that matches no family but finds at least this many of the 21 canonical joints in one
+#: (a majority) is reported as a near miss of that family; below it no family is named.
+NEAR_MISS_FOUND = 11
 
 #: Families whose root position channels are offsets from the root's rest OFFSET, not absolute: the
 #: iClone files that start at CC_Base_Hip have OFFSET 0 105.2 0 and position channels around y = 0.
@@ -134,13 +199,15 @@ class Retargeted:
     """A clip on ``CANONICAL``: positions (T, 21, 3) float64 metres at ``fps``.
 
     ``family`` is the source skeleton family (or ``custom`` / ``custom:<file>`` for a joint map);
-    ``scale`` is metres per source unit (canonical leg length / source leg length).
+    ``scale`` is metres per source unit (canonical leg length / source leg length); ``dropped_tpose``:
+    ``load_canonical`` left out the file's T-pose frame 0.
     """
 
     positions: np.ndarray
     family: str
     fps: float
     scale: float
+    dropped_tpose: bool = False
 
 
 # ------------------------------------------------------------------------------------- joint maps
@@ -161,21 +228,122 @@ def _missing(skeleton: Skeleton, joint_map: dict[str, str]) -> list[str]:
     return out
 
 
+def _unprefixed(name: str) -> str:
+    """A joint name without its namespace prefix ('mixamorig1:LeftArm' -> 'LeftArm')."""
+    return name.rsplit(":", 1)[-1]
+
+
+def _bind(
+    skeleton: Skeleton, joint_map: dict[str, str], alternatives: dict[str, tuple[str, ...]] | None = None
+) -> tuple[dict[str, str], list[str]]:
+    """The joint map in the skeleton's own spelling, and the canonical joints it cannot find.
+
+    Why: files name the same rig with different prefixes (``mixamorig:``, ``Character1:``), so each
+    value is looked up exactly, else as the only joint with that name after its prefix; then each of
+    ``alternatives[canonical]`` in turn. A joint found twice without prefix (two characters in one
+    file) counts as not found. Joints not found keep their first value, so messages say what was sought.
+    """
+    by_base: dict[str, list[str]] = {}
+    for name in skeleton.names:
+        by_base.setdefault(_unprefixed(name), []).append(name)
+    names = set(skeleton.names)
+    alternatives = alternatives or {}
+    bound: dict[str, str] = {}
+    missing = []
+    for canon in CANONICAL_NAMES:
+        for value in (joint_map[canon], *alternatives.get(canon, ())):
+            joint, end = (value[: -len(END)], END) if value.endswith(END) else (value, "")
+            hits = [joint] if joint in names else by_base.get(_unprefixed(joint), [])
+            if len(hits) == 1 and (not end or skeleton.index(hits[0]) in skeleton.end_sites):
+                bound[canon] = hits[0] + end
+                break
+        else:
+            bound[canon] = joint_map[canon]
+            missing.append(canon)
+    return bound, missing
+
+
+def _fits(skeleton: Skeleton) -> dict[str, tuple[dict[str, str], list[str]]]:
+    """Every family's joint map bound to the skeleton: family -> (bound map, canonical joints not found)."""
+    return {family: _bind(skeleton, joint_map, ALTERNATIVES.get(family)) for family, joint_map in FAMILIES.items()}
+
+
+def _branches_at_spine1(skeleton: Skeleton, bound: dict[str, str], missing: list[str]) -> bool:
+    """Whether the arms (and the neck) branch from the joint the map calls Spine1, as they do in every
+    family; True when too few of those joints were found to tell.
+
+    Why: names alone can tie. A Mixamo rig lacking one finger finds 20 canonical joints as Mixamo
+    and also 20 as CMU MB-2010 (Spine, Spine1, Neck, LeftHandIndex1 exist in both), but in CMU's
+    reading its Spine1 lies below the joint its arms branch from.
+    """
+    limbs = [c for c in ("LeftArm", "RightArm", "Neck1") if c not in missing]
+    if "Spine1" in missing or len(limbs) < 2:
+        return True
+    chains = []
+    for canon in limbs:
+        j, chain = skeleton.index(bound[canon].removesuffix(END)), []
+        while j >= 0:
+            chain.append(j)
+            j = int(skeleton.parents[j])
+        chains.append(chain[::-1])  # root first
+    common = [j for j, *rest in zip(*chains, strict=False) if all(r == j for r in rest)]  # chains never rejoin
+    return common[-1] == skeleton.index(bound["Spine1"].removesuffix(END))
+
+
+def _ranked(skeleton: Skeleton, fits: dict[str, tuple[dict[str, str], list[str]]]) -> list[str]:
+    """Every family, best fit first: fewest canonical joints missing, then arms branching at Spine1,
+    then more distinct source joints (fewer End Sites standing in for joints), then ``FAMILIES`` order."""
+
+    def key(family: str) -> tuple[int, bool, int]:
+        bound, missing = fits[family]
+        distinct = len({v for v in bound.values() if not v.endswith(END)})
+        return len(missing), not _branches_at_spine1(skeleton, bound, missing), -distinct
+
+    return sorted(fits, key=key)  # stable: FAMILIES order breaks the remaining ties
+
+
+def matching_families(skeleton: Skeleton) -> list[str]:
+    """All families whose joint map the skeleton satisfies, the one ``detect_family`` picks first.
+
+    Why public: a rig that matches two families is a detection hazard the tests can check for.
+    """
+    fits = _fits(skeleton)
+    return [family for family in _ranked(skeleton, fits) if not fits[family][1]]
+
+
+def _wanted(family: str, missing: list[str]) -> str:
+    """'LeftHandIndex1 (as 'LeftHandMiddle1' or 'LeftHand/end'), ...' for a family's missing joints."""
+    alternatives = ALTERNATIVES.get(family, {})
+    return ", ".join(
+        f"{canon} (as {' or '.join(repr(v) for v in (FAMILIES[family][canon], *alternatives.get(canon, ())))})"
+        for canon in missing
+    )
+
+
 def detect_family(skeleton: Skeleton) -> str:
-    """The family whose joint map the skeleton's joint names satisfy; RetargetError if none does."""
-    misses = {}
-    for family, joint_map in FAMILIES.items():
-        missing = _missing(skeleton, joint_map)
-        if not missing:
-            return family
-        misses[family] = missing
-    closest = min(misses, key=lambda f: len(misses[f]))
-    missing = misses[closest]
-    wanted = ", ".join(f"{c} (as {FAMILIES[closest][c]!r})" for c in missing)
+    """The family whose joint map the skeleton's joint names satisfy; RetargetError if none does.
+
+    A near miss (``NEAR_MISS_FOUND`` or more canonical joints found in one family) names that family
+    in the error and in its ``closest``, and lists the canonical joints not found in ``missing``.
+    """
+    fits = _fits(skeleton)
+    closest = _ranked(skeleton, fits)[0]
+    missing = fits[closest][1]
+    if not missing:
+        return closest
+    found = len(CANONICAL_NAMES) - len(missing)
     shown = ", ".join(skeleton.names[:8]) + (", ..." if len(skeleton) > 8 else "")
+    head = f"skeleton of {len(skeleton)} joints ({shown}) matches no known family ({', '.join(FAMILIES)})"
+    if found >= NEAR_MISS_FOUND:
+        raise RetargetError(
+            f"{head}; the closest, {closest}, finds {found} of {len(CANONICAL_NAMES)} canonical joints but lacks "
+            f"{len(missing)}: {_wanted(closest, missing)} (names match with or without a 'prefix:'); "
+            f"{JOINT_MAP_HINT}",
+            missing=tuple(missing),
+            closest=closest,
+        )
     raise RetargetError(
-        f"skeleton of {len(skeleton)} joints ({shown}) matches no known family ({', '.join(FAMILIES)}); "
-        f"the closest, {closest}, lacks {len(missing)} canonical joint(s): {wanted}; {JOINT_MAP_HINT}",
+        f"{head}; no family finds more than {found} of the {len(CANONICAL_NAMES)} canonical joints; {JOINT_MAP_HINT}",
         missing=tuple(missing),
     )
 
@@ -218,18 +386,20 @@ def load_joint_map(path: str | os.PathLike) -> dict[str, str]:
 
 
 def resolve_skeleton(spec: str | os.PathLike | dict, skeleton: Skeleton) -> tuple[str, dict[str, str]]:
-    """(family, joint map) for ``spec``: 'auto', a family name, a joint-map YAML path, or a dict."""
+    """(family, joint map) for ``spec``: 'auto', a family name, a joint-map YAML path, or a dict.
+
+    The map's values are spelled as in ``skeleton`` (prefix and family alternatives resolved, see
+    ``_bind``); values it lacks are left as given, for ``retarget`` to report.
+    """
     if isinstance(spec, dict):
-        return "custom", validate_joint_map(spec)
+        return "custom", _bind(skeleton, validate_joint_map(spec))[0]
     spec_str = os.fspath(spec)
-    if spec_str in ("", "auto"):
-        family = detect_family(skeleton)
-        return family, FAMILIES[family]
-    if spec_str in FAMILIES:
-        return spec_str, FAMILIES[spec_str]
+    if spec_str in ("", "auto") or spec_str in FAMILIES:
+        family = detect_family(skeleton) if spec_str in ("", "auto") else spec_str
+        return family, _bind(skeleton, FAMILIES[family], ALTERNATIVES.get(family))[0]
     path = Path(spec_str)
     if path.suffix.lower() in (".yaml", ".yml") or path.exists():
-        return f"custom:{path.name}", load_joint_map(path)
+        return f"custom:{path.name}", _bind(skeleton, load_joint_map(path))[0]
     raise RetargetError(
         f"unknown skeleton {spec_str!r}: use 'auto', one of {', '.join(FAMILIES)}, or a joint-map .yaml path"
     )
@@ -269,17 +439,6 @@ def nominal_rate(fps: float) -> float:
     """
     nearest = float(round(fps))
     return nearest if nearest > 0 and abs(fps - nearest) <= 5e-4 * nearest else float(fps)
-
-
-def _local_quats(motion: Motion, joints: np.ndarray) -> np.ndarray:
-    """Local rotations (T, len(joints), 4) of the chosen joints only (iClone has 100 joints)."""
-    t = motion.n_frames
-    out = np.empty((t, len(joints), 4))
-    orders = [motion.rotation_orders[j] for j in joints]
-    for order in set(orders):
-        cols = [k for k, o in enumerate(orders) if o == order]
-        out[:, cols] = euler_to_quat(motion.euler[:, joints[cols]], order)
-    return out
 
 
 def _sub_skeleton(skeleton: Skeleton, wanted: list[int]) -> tuple[np.ndarray, Skeleton]:
@@ -330,10 +489,13 @@ def retarget(
     try:
         family, joint_map = resolve_skeleton(skeleton, motion.skeleton)
     except RetargetError as exc:
-        raise RetargetError(f"{origin}: {exc}", exc.missing) from None
+        raise RetargetError(f"{origin}: {exc}", exc.missing, exc.closest) from None
     missing = _missing(motion.skeleton, joint_map)
     if missing:
-        wanted = ", ".join(f"{c} (as {joint_map[c]!r})" for c in missing)
+        if family in FAMILIES:
+            wanted = _wanted(family, missing)
+        else:
+            wanted = ", ".join(f"{c} (as {joint_map[c]!r})" for c in missing)
         raise RetargetError(
             f"{origin}: skeleton has no joint for canonical {wanted} in joint map {family}; {JOINT_MAP_HINT}",
             missing=tuple(missing),
@@ -347,7 +509,7 @@ def retarget(
     where = {int(j): k for k, j in enumerate(joints)}
     sub_index = np.array([where[j] for j in mapped])
 
-    quats = _local_quats(motion, joints)
+    quats = motion.rotations(joints)  # only the joints needed (iClone rigs have 100)
     translations = motion.translations[:, joints]
     if family in _ROOT_CHANNELS_RELATIVE and any(c.endswith("position") for c in motion.channels[0]):
         translations = translations.copy()
@@ -356,10 +518,10 @@ def retarget(
 
     positions, global_q = forward_kinematics(sub, quats, translations)
     target = positions[:, sub_index]
+    ends = end_site_positions(sub, positions, global_q)
     for c, value in enumerate(joint_map.values()):
         if value.endswith(END):
-            k = sub_index[c]
-            target[:, c] += np.einsum("tab,b->ta", quat_to_matrix(global_q[:, k]), sub.end_sites[k])
+            target[:, c] = ends[int(sub_index[c])]
     if family.startswith("custom"):
         target = _up_to_y(target, origin)
 
@@ -386,3 +548,25 @@ def retarget(
     canon_t[:, 0] = hips_mid - np.einsum("tab,b->ta", root_rot, hips_mid_rest)
     out, _ = forward_kinematics(CANONICAL, local, canon_t)
     return Retargeted(out, family, float(fps), float(scale))
+
+
+def load_canonical(
+    path: str | os.PathLike, skeleton: str | os.PathLike | dict = "auto", fps: float = 60.0,
+    fps_in: float | None = None,
+) -> Retargeted:  # fmt: skip
+    """A BVH file on the canonical skeleton at ``fps``: read, drop a T-pose frame 0, retarget.
+
+    The one way a file becomes canonical positions, for the data stage, ``reslgan features`` and
+    ``reslgan stylize``. Raises BVHError (unreadable file, with path:line) or RetargetError; fewer than two
+    frames after resampling is a RetargetError naming the file.
+    """
+    from dataclasses import replace
+
+    from reslgan import bvh
+
+    motion = bvh.read(path)
+    cleaned = drop_tpose_frame(motion)
+    result = retarget(cleaned, skeleton=skeleton, fps=fps, fps_in=fps_in)
+    if len(result.positions) < 2:
+        raise RetargetError(f"{path}: only {len(result.positions)} frame(s) at {fps:g} fps; need at least 2")
+    return replace(result, dropped_tpose=cleaned.n_frames != motion.n_frames)

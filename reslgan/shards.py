@@ -24,6 +24,7 @@ import pyarrow.parquet as pq
 
 from reslgan.atomic import atomic_output, write_tsv
 from reslgan.clips import LABEL_FIELDS, iter_clips
+from reslgan.windows import window_starts
 
 STD_FLOOR = 1e-3
 SPLITS = ("train", "val", "test")
@@ -36,16 +37,6 @@ class ShardSummary:
     n_excluded: int
     n_shards: int
     windows_per_split: dict[str, int]
-
-
-def window_starts(n_frames: int, window: int, stride: int) -> np.ndarray:
-    """Start frames of the windows of a clip: every ``stride`` frames, plus one flush with the end."""
-    if n_frames < window:
-        return np.zeros(0, dtype=np.int64)
-    starts = np.arange(0, n_frames - window + 1, stride, dtype=np.int64)
-    if starts[-1] != n_frames - window:
-        starts = np.append(starts, n_frames - window)
-    return starts
 
 
 def split_clips(
@@ -141,20 +132,25 @@ def load_index(index_path: Path) -> dict[str, np.ndarray]:
     return {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
 
 
-def load_windows(index_path: Path, split: str | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Windows (N, W, 66) float32 of one split (all when None), with their index columns, in index order."""
+def load_windows(
+    index_path: Path, split: str | None = None, dataset: str = "windows"
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Windows (N, W, 66) float32 of one split (all when None), with their index columns, in index order.
+
+    ``dataset="contacts"`` reads the windows' foot contacts (N, W, 4) instead, in the same order.
+    """
     index_path = Path(index_path)
     columns = load_index(index_path)
     keep = np.ones(len(columns["row"]), bool) if split is None else columns["split"] == split
     columns = {k: v[keep] for k, v in columns.items()}
     n = len(columns["row"])
     if n == 0:
-        return np.zeros((0, 0, 66), np.float32), columns
+        return np.zeros((0, 0, 66 if dataset == "windows" else 4), np.float32), columns
     out: np.ndarray | None = None
     for shard in np.unique(columns["shard"]):
         where = np.flatnonzero(columns["shard"] == shard)
         with h5py.File(index_path.parent / shard, "r") as fh:
-            data = fh["windows"][()][columns["row"][where]]
+            data = fh[dataset][()][columns["row"][where]]
         if out is None:
             out = np.empty((n, *data.shape[1:]), np.float32)
         out[where] = data

@@ -16,17 +16,29 @@ from reslgan.atomic import write_tsv
 from reslgan.dataset import CATALOG_FIELDS, REJECT_FIELDS, catalog_from_table
 
 
+def _select(styles: list[str] | None, style: str, file: str) -> dict | None:
+    """The 'select' reject of a file whose style the config's ``styles`` leaves out (None when it is kept)."""
+    if styles is None or style in styles:
+        return None
+    return {"file": file, "stage": "select", "reason": f"style {style!r} not in config styles"}
+
+
 def cmu_catalog(
-    cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path, lock_path: Path, on_bad_input: str = "skip"
-) -> int:
-    """Download ``cfg['trials']`` (dicts with trial, action, style) and write the catalogue; returns its size."""
-    trials = {str(t["trial"]): t for t in cfg["trials"]}
+    cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path, lock_path: Path, on_bad_input: str = "skip",
+    styles: list[str] | None = None,
+) -> int:  # fmt: skip
+    """Download ``cfg['trials']`` (dicts with trial, action, style) and write the catalogue; returns its size.
+
+    Trials of a style not in ``styles`` (the config key; None: all) are not downloaded and are listed as rejects.
+    """
+    kept_out = [r for t in cfg["trials"] if (r := _select(styles, str(t["style"]), str(t["trial"])))]
+    trials = {str(t["trial"]): t for t in cfg["trials"] if _select(styles, str(t["style"]), "") is None}
     index = cmu_index.load_cmu_index(cfg["index_csv"]) if cfg.get("index_csv") else None
     results = download.download_trials(
         list(trials), cfg["source"], Path(raw_dir), Path(lock_path), on_bad_input=on_bad_input,
         timeout=float(cfg.get("timeout_s", 30)), retries=int(cfg.get("retries", 4)),
     )  # fmt: skip
-    rows, rejects = [], []
+    rows, rejects = [], kept_out
     for result in results:
         spec = trials.get(result["trial"]) or trials[_find(trials, result["trial"])]
         if result["status"] == "rejected":
@@ -54,12 +66,14 @@ def dir_catalog(cfg: dict, catalog_path: Path, rejects_path: Path, styles: list[
     return len(rows)
 
 
-def synthetic_catalog(cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path, seed: int) -> int:
-    """Write the synthetic clips as BVH, then catalogue them like any local folder."""
+def synthetic_catalog(
+    cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path, seed: int, styles: list[str] | None = None
+) -> int:
+    """Write the synthetic clips as BVH, then catalogue them like any local folder (``styles`` filters the same way)."""
     from reslgan import synthetic
 
     synthetic.write_dataset(Path(raw_dir), cfg, seed=seed)
-    return dir_catalog({"labels": str(Path(raw_dir) / "labels.tsv")}, catalog_path, rejects_path)
+    return dir_catalog({"labels": str(Path(raw_dir) / "labels.tsv")}, catalog_path, rejects_path, styles)
 
 
 def _find(trials: dict, trial_id: str) -> str:

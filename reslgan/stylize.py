@@ -2,10 +2,11 @@
 
 The path is the data stage's path run forwards and then backwards: read any supported BVH, drop a
 CMU T-pose frame, retarget onto the canonical skeleton at the model's frame rate, encode, G (+ R)
-on the features, integrate the predicted root velocities from the input's own start position and
-heading, optionally pin the feet where the input had them planted, then IK onto the canonical
-skeleton and write BVH. ``stylize_positions`` is the same path for callers that hold canonical
-positions (evaluation, benchmarks), so their numbers come from exactly the motion a user gets in the file.
+on the features, decode from the input's own start position and heading, project onto the canonical
+skeleton (IK, then FK), pin the feet where the input had them planted (on by default), IK again and
+write BVH. ``stylize_clip`` is that path for canonical positions, and the evaluation calls it too, so
+its numbers are those of exactly the motion a user gets in the file; ``finish_clip`` is its second half
+(decoded positions -> exported motion), which the Gram baseline shares.
 
 The network's raw output does not have exactly canonical bone lengths (the reconstruction loss only
 pulls it there); IK fixes them by keeping each bone's direction. The report states both errors.
@@ -15,18 +16,16 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from reslgan.models import TrainedModel, torch_threads
 from reslgan.skeleton import CANONICAL
 
 if TYPE_CHECKING:
-    from reslgan.models import TrainedModel
     from reslgan.motion import Motion
     from reslgan.retarget import Retargeted
 
@@ -45,8 +44,8 @@ class StylizeReport:
     raw_bone_error_m: float  # max |bone length - canonical| of the decoded network output, before IK
     export_bone_error_m: float  # the same after IK, FK of the exported clip (~1e-15)
     skating_input: float  # skating ratio of the (retargeted) input
-    skating_before: float  # skating ratio of the stylised motion before foot cleanup
-    skating_after: float | None = None  # after ``fix_feet`` (None when not asked for)
+    skating_before: float  # skating ratio of the stylised motion before the foot fix
+    skating_after: float | None = None  # after the foot fix (None when it was turned off)
     dropped_tpose: bool = False
     previews: list[str] = field(default_factory=list)
 
@@ -58,8 +57,9 @@ class StylizeReport:
             f"  took {self.seconds:.2f} s; bone-length error raw {self.raw_bone_error_m * 1000:.2f} mm, "
             f"exported {self.export_bone_error_m * 1000:.2g} mm",
             f"  foot skating ratio: input {self.skating_input:.3f}, output {self.skating_before:.3f}"
-            + (f", after --fix-feet {self.skating_after:.3f}" if self.skating_after is not None else ""),
-        ]
+            + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
+               " (foot fix off)"),
+        ]  # fmt: skip
         lines += [f"  preview: {p}" for p in self.previews]
         return "\n".join(lines)
 
@@ -127,30 +127,10 @@ def _check_style(model: TrainedModel, style: str) -> None:
         raise ValueError(f"unknown style {style!r}; this model knows: {', '.join(model.styles)}")
 
 
-@contextmanager
-def torch_threads(threads: int | None) -> Iterator[None]:
-    """Run the block with ``threads`` torch intra-op threads (None: leave the setting), then restore it.
-
-    Why: one clip is a batch of one; its LSTM steps are too small to split across threads, and on a
-    busy machine OpenMP workers that spin while waiting make them ~10x slower (bench/stylize.py).
-    """
-    if threads is None:
-        yield
-        return
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(int(threads))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
 def stylize_features(
     model: TrainedModel, features: np.ndarray, style: str, *, threads: int | None = None
 ) -> np.ndarray:
-    """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R unless no_refine)."""
+    """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R as the model's mode says)."""
     _check_style(model, style)
     with torch_threads(threads):
         out = model.stylize(np.asarray(features, dtype=np.float64), style)
@@ -173,33 +153,25 @@ def canonical_projection(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     return _fk(quats, root), quats, root
 
 
-def stylize_clip(
-    model: TrainedModel,
-    positions: np.ndarray,
-    fps: float,
-    style: str,
-    *,
-    fix_feet: bool = False,
-    threads: int | None = None,
-) -> StylizedClip:
-    """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip``.
+def _check_clip(positions: np.ndarray, fps: float, model_fps: float) -> np.ndarray:
+    positions = np.asarray(positions, dtype=np.float64)
+    if abs(float(fps) - float(model_fps)) > 1e-6 * float(model_fps):
+        raise ValueError(f"the model runs at {model_fps:g} fps; resample the clip first (got {fps:g} fps)")
+    if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3) or positions.shape[0] < 2:
+        raise ValueError(f"positions must be (T >= 2, {len(CANONICAL)}, 3), got {positions.shape}")
+    return positions
 
-    With ``fix_feet`` the feet are pinned during the input's contacts (``reslgan.footfix``, pins following
-    the input foot) after projecting onto the canonical skeleton, so the fix's exact bone lengths are
-    the canonical ones and the second IK reproduces it exactly.
+
+def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet: bool = True) -> StylizedClip:
+    """The exported motion of decoded output positions ``raw`` (T, 21, 3) for the input ``positions``.
+
+    IK onto the canonical skeleton; with ``fix_feet`` the feet are then pinned during the input's contacts
+    (``reslgan.footfix``, pins following the input foot) and solved again, so the fix's exact bone lengths
+    are the canonical ones and the second IK reproduces it exactly.
     """
     from reslgan import features, footfix
     from reslgan.kinematics import inverse_kinematics
 
-    _check_style(model, style)
-    positions = np.asarray(positions, dtype=np.float64)
-    if abs(float(fps) - float(model.fps)) > 1e-6 * float(model.fps):
-        raise ValueError(f"the model runs at {model.fps:g} fps; resample the clip first (got {fps:g} fps)")
-    if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3) or positions.shape[0] < 2:
-        raise ValueError(f"positions must be (T >= 2, {len(CANONICAL)}, 3), got {positions.shape}")
-    feats = features.encode(positions, fps)
-    start = features.root_start(positions, fps)
-    raw = features.decode(stylize_features(model, feats, style, threads=threads), fps, start)
     if not np.isfinite(raw).all():
         raise ValueError("the model produced NaN or infinite values; the model file may be broken")
     if not fix_feet:
@@ -212,13 +184,33 @@ def stylize_clip(
     return StylizedClip(positions, raw, quats, root, contacts, projected, final)
 
 
+def stylize_clip(
+    model: TrainedModel,
+    positions: np.ndarray,
+    fps: float,
+    style: str,
+    *,
+    fix_feet: bool = True,
+    threads: int | None = None,
+) -> StylizedClip:
+    """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``."""
+    from reslgan import features
+
+    _check_style(model, style)
+    positions = _check_clip(positions, fps, model.fps)
+    feats = features.encode(positions, fps)
+    start = features.root_start(positions, fps)
+    raw = features.decode(stylize_features(model, feats, style, threads=threads), fps, start)
+    return finish_clip(positions, raw, fps, fix_feet=fix_feet)
+
+
 def stylize_positions(
     model: TrainedModel,
     positions: np.ndarray,
     fps: float,
     style: str,
     *,
-    fix_feet: bool = False,
+    fix_feet: bool = True,
     canonical: bool = True,
 ) -> np.ndarray:
     """Stylised positions (T, 21, 3) of canonical input positions at the model's ``fps``.
@@ -233,15 +225,45 @@ def stylize_positions(
 def read_input(
     in_bvh: str | os.PathLike, fps: float, *, skeleton: str | os.PathLike = "auto", fps_in: float | None = None
 ) -> tuple[Retargeted, bool]:
-    """Read and retarget a BVH at ``fps`` (T-pose frame 0 dropped); returns (Retargeted, dropped_tpose)."""
-    from reslgan import bvh, retarget
+    """Read and retarget a BVH at ``fps`` (``retarget.load_canonical``); returns (Retargeted, dropped_tpose)."""
+    from reslgan.retarget import load_canonical
 
-    motion = bvh.read(in_bvh)
-    cleaned = retarget.drop_tpose_frame(motion)
-    result = retarget.retarget(cleaned, skeleton=skeleton, fps=fps, fps_in=fps_in)
-    if len(result.positions) < 2:
-        raise ValueError(f"{in_bvh}: only {len(result.positions)} frame(s) at {fps:g} fps; need at least 2")
-    return result, cleaned.n_frames != motion.n_frames
+    result = load_canonical(in_bvh, skeleton, fps, fps_in)
+    return result, result.dropped_tpose
+
+
+def _export(clip: StylizedClip, model_fps: float, out_fps: float | None, out_bvh: Path, source: str) -> Motion:
+    """Write the final motion of ``clip`` to ``out_bvh`` (atomically), resampled to ``out_fps``; returns it."""
+    from reslgan import bvh
+    from reslgan.kinematics import resample
+    from reslgan.motion import from_quaternions
+
+    motion = clip.motion(model_fps, source=source)
+    out_fps = float(out_fps or model_fps)
+    if abs(out_fps - model_fps) > 1e-6 * out_fps:
+        quats, root = resample(clip.quats, clip.root, model_fps, out_fps)
+        motion = from_quaternions(CANONICAL, quats, root, out_fps, order="ZYX", source=source)
+    out_bvh.parent.mkdir(parents=True, exist_ok=True)
+    bvh.write(motion, out_bvh)
+    return motion
+
+
+def _report(
+    clip: StylizedClip, motion: Motion, target: Retargeted, dropped: bool, style: str, in_bvh: Path, out_bvh: Path,
+    model_fps: float, fix_feet: bool, t0: float, previews: list[str],
+) -> StylizeReport:  # fmt: skip
+    from reslgan import features
+    from reslgan.kinematics import motion_positions
+
+    return StylizeReport(
+        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, frames=motion.n_frames,
+        fps=float(motion.fps), seconds=time.perf_counter() - t0, raw_bone_error_m=bone_length_error(clip.raw),
+        export_bone_error_m=bone_length_error(motion_positions(motion)),
+        skating_input=features.skating(clip.input, model_fps)[0],
+        skating_before=features.skating(clip.projected, model_fps)[0],
+        skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None, dropped_tpose=dropped,
+        previews=previews,
+    )  # fmt: skip
 
 
 def stylize_file(
@@ -253,7 +275,7 @@ def stylize_file(
     skeleton: str | os.PathLike = "auto",
     fps: float | None = None,
     fps_in: float | None = None,
-    fix_feet: bool = False,
+    fix_feet: bool = True,
     preview: str | os.PathLike | None = None,
     model: TrainedModel | None = None,
     threads: int | None = 1,
@@ -263,16 +285,12 @@ def stylize_file(
     skeleton: 'auto', a family name or a joint-map YAML (as in the data stage). fps: the output's frame
     rate (default the model's; the model itself always runs at its training rate). fps_in: the input's
     true capture rate when its Frame Time is wrong (CMU trials captured at 60 fps whose BVH says 120).
-    preview: also write a side-by-side GIF (input | output). ``model``: an already loaded model (then
-    ``model_path`` is only named in messages). threads: torch threads while the networks run (see
-    ``torch_threads``; 1 is the fastest for one clip, None keeps torch's setting). Raises BVHError for
-    an unreadable BVH, RetargetError for an unknown skeleton, ValueError for an unknown style or a file
-    that is not a model.
+    fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
+    GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
+    messages). threads: torch threads while the networks run (``reslgan.models.torch_threads``; 1 is the
+    fastest for one clip, None keeps torch's setting). Raises BVHError for an unreadable BVH,
+    RetargetError for an unknown skeleton, ValueError for an unknown style or a file that is not a model.
     """
-    from reslgan import bvh, features
-    from reslgan.kinematics import motion_positions, resample
-    from reslgan.motion import from_quaternions
-
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
     _check_style(model, style)  # fail before reading the BVH
@@ -283,27 +301,206 @@ def stylize_file(
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     target, dropped = read_input(in_bvh, model.fps, skeleton=skeleton, fps_in=fps_in)
     clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
-
-    motion = clip.motion(model.fps, source=str(in_bvh))
-    out_fps = float(fps or model.fps)
-    if abs(out_fps - model.fps) > 1e-6 * out_fps:
-        quats, root = resample(clip.quats, clip.root, model.fps, out_fps)
-        motion = from_quaternions(CANONICAL, quats, root, out_fps, order="ZYX", source=str(in_bvh))
-    exported = motion_positions(motion)
-    out_bvh.parent.mkdir(parents=True, exist_ok=True)
-    bvh.write(motion, out_bvh)
-
+    motion = _export(clip, model.fps, fps, out_bvh, str(in_bvh))
     previews: list[str] = []
     if preview is not None:
         from reslgan.preview import write_preview
 
         written = write_preview(clip.input, clip.final, model.fps, preview, title=f"{in_bvh.name} -> {style}")
         previews = [str(p) for p in written]
-    return StylizeReport(
-        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, frames=motion.n_frames,
-        fps=out_fps, seconds=time.perf_counter() - t0, raw_bone_error_m=bone_length_error(clip.raw),
-        export_bone_error_m=bone_length_error(exported), skating_input=features.skating(clip.input, model.fps)[0],
-        skating_before=features.skating(clip.projected, model.fps)[0],
-        skating_after=features.skating(clip.final, model.fps)[0] if fix_feet else None, dropped_tpose=dropped,
-        previews=previews,
-    )  # fmt: skip
+    return _report(clip, motion, target, dropped, style, in_bvh, out_bvh, model.fps, fix_feet, t0, previews)
+
+
+# ------------------------------------------------------------------------------------------------ batches
+
+
+@dataclass
+class BatchResult:
+    """What ``stylize_batch`` did: a report per written file, and (input, one-line message) per failure."""
+
+    reports: list[StylizeReport] = field(default_factory=list)
+    failed: list[tuple[str, str]] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def frames(self) -> int:
+        return sum(r.frames for r in self.reports)
+
+
+def collect_inputs(paths: list[str | os.PathLike]) -> tuple[list[Path], list[tuple[str, str]]]:
+    """BVH files of ``paths`` (files as given, folders searched recursively for ``*.bvh``, sorted), and the
+    paths that are neither (with why), so a missing path is reported like a bad file, not a crash."""
+    files: list[Path] = []
+    bad: list[tuple[str, str]] = []
+    for raw in paths:
+        path = Path(raw)
+        if path.is_dir():
+            found = sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() == ".bvh")
+            if not found:
+                bad.append((str(path), f"{path}: no .bvh files in this folder"))
+            files += found
+        elif path.is_file():
+            files.append(path)
+        else:
+            bad.append((str(path), f"{path}: No such file or directory"))
+    return files, bad
+
+
+def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[tuple[Path, str], Path]:
+    """``OUTDIR/<style>/<input name>.bvh`` for every input and style; two inputs with one name are an error."""
+    seen: dict[str, Path] = {}
+    for path in inputs:
+        if path.stem in seen and seen[path.stem] != path:
+            raise ValueError(f"two inputs would write the same output name {path.stem}.bvh: {seen[path.stem]} and "
+                             f"{path}; stylize them into different output folders")  # fmt: skip
+        seen[path.stem] = path
+    return {(path, style): out_dir / style / f"{path.stem}.bvh" for path in inputs for style in styles}
+
+
+def _stylize_one_input(
+    model: TrainedModel, path: Path, targets: dict[str, Path], skeleton: str | os.PathLike, fps: float | None,
+    fix_feet: bool, threads: int | None,
+) -> tuple[list[StylizeReport], tuple[str, str] | None]:  # fmt: skip
+    """One input into every style of ``targets`` (style -> output): its reports, or (input, message) on failure."""
+    from reslgan.bvh import BVHError
+    from reslgan.retarget import RetargetError
+
+    reports: list[StylizeReport] = []
+    try:
+        t0 = time.perf_counter()
+        target, dropped = read_input(path, model.fps, skeleton=skeleton)
+        for style, out in targets.items():
+            clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
+            motion = _export(clip, model.fps, fps, out, str(path))
+            reports.append(_report(clip, motion, target, dropped, style, path, out, model.fps, fix_feet, t0, []))
+            t0 = time.perf_counter()
+    except (BVHError, RetargetError, ValueError, OSError) as exc:
+        message = " ".join(str(exc).split())
+        return reports, (str(path), message if str(path) in message else f"{path}: {message}")
+    return reports, None
+
+
+_WORKER_MODEL: TrainedModel | None = None
+
+
+def _worker_init(model_path: str) -> None:
+    global _WORKER_MODEL
+    import torch
+
+    torch.set_num_threads(1)
+    _WORKER_MODEL = load_model(model_path)
+
+
+def _worker_task(args: tuple) -> tuple[list[StylizeReport], tuple[str, str] | None]:
+    assert _WORKER_MODEL is not None
+    return _stylize_one_input(_WORKER_MODEL, *args)
+
+
+def stylize_batch(
+    model: TrainedModel | str | os.PathLike,
+    styles: list[str],
+    inputs: list[str | os.PathLike],
+    out_dir: str | os.PathLike,
+    *,
+    skeleton: str | os.PathLike = "auto",
+    fps: float | None = None,
+    fix_feet: bool = True,
+    progress: bool = True,
+    on_error=None,
+    jobs: int = 1,
+) -> BatchResult:
+    """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
+
+    ``model``: a loaded model or a model file. One model load per process; each input is read and
+    retargeted once for all its styles. ``jobs`` > 1 runs that many worker processes (one torch thread each,
+    each loading the model file once): every input is independent, so the files are the same for any
+    ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the usual
+    ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
+    BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
+    ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
+    half-written output. Unknown styles fail before any work.
+    """
+    from tqdm import tqdm
+
+    t_start = time.perf_counter()
+    model_path = None if isinstance(model, TrainedModel) else Path(model)
+    loaded = load_model(model_path) if model_path is not None else model
+    for style in styles:
+        _check_style(loaded, style)
+    files, bad = collect_inputs(list(inputs))
+    result = BatchResult(failed=list(bad))
+    for item in bad:
+        if on_error is not None:
+            on_error(*item)
+    targets = output_paths(files, styles, Path(out_dir))
+    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet) for path in files]
+    bar = tqdm(total=len(files) * len(styles), desc="stylize", unit="file", disable=not progress,
+               dynamic_ncols=True, mininterval=0.5)  # fmt: skip
+
+    def collect(reports: list[StylizeReport], failure: tuple[str, str] | None) -> None:
+        result.reports.extend(reports)
+        if failure is not None:
+            result.failed.append(failure)
+            if on_error is not None:
+                on_error(*failure)
+        bar.update(len(styles))
+
+    jobs = max(1, min(int(jobs), len(tasks)))
+    if jobs == 1:
+        for task in tasks:
+            collect(*_stylize_one_input(loaded, *task, 1))
+    else:
+        if model_path is None:
+            raise ValueError("stylize_batch with jobs > 1 needs the model file, not a loaded model")
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn"), initializer=_worker_init,
+                                 initargs=(str(model_path),)) as pool:  # fmt: skip
+            for reports, failure in pool.map(_worker_task, [(*t, 1) for t in tasks]):
+                collect(reports, failure)
+    bar.close()
+    result.seconds = time.perf_counter() - t_start
+    return result
+
+
+LIBRARY_FIELDS = ("input", "style", "output", "frames", "fps", "family", "raw_bone_error_m", "skating_input",
+                  "skating_before", "skating_after")  # fmt: skip
+
+
+def stylize_library(
+    model_path: str | os.PathLike,
+    inputs: list[str | os.PathLike],
+    out_dir: str | os.PathLike,
+    *,
+    styles: list[str] | None = None,
+    skeleton: str | os.PathLike = "auto",
+    fix_feet: bool = True,
+    on_bad_input: str = "skip",
+    progress: bool = True,
+    jobs: int = 1,
+) -> BatchResult:
+    """The workflow's batch stylization: ``stylize_batch`` into ``out_dir``, plus ``index.tsv`` (one row per
+    written file) and ``rejects.tsv`` (file, stage, reason). ``styles`` None: every style of the model.
+    ``on_bad_input="fail"`` stops with the first bad input's message (the files written so far stay).
+    """
+    from reslgan.atomic import write_tsv
+
+    if on_bad_input not in ("skip", "fail"):
+        raise ValueError(f"on_bad_input must be 'skip' or 'fail', got {on_bad_input!r}")
+    if not inputs:
+        raise ValueError("stylize.inputs is empty: name the BVH files or folders to stylize in the config")
+    model = load_model(model_path)
+    out = Path(out_dir)
+
+    def fail_fast(path: str, message: str) -> None:
+        if on_bad_input == "fail":
+            raise ValueError(f"stylize failed (on_bad_input: fail): {message}")
+
+    result = stylize_batch(model_path, list(styles or model.styles), inputs, out, skeleton=skeleton,
+                           fix_feet=fix_feet, progress=progress, on_error=fail_fast, jobs=jobs)  # fmt: skip
+    rows = [{k: getattr(r, k) for k in LIBRARY_FIELDS} for r in result.reports]
+    write_tsv(out / "index.tsv", rows, LIBRARY_FIELDS)
+    write_tsv(out / "rejects.tsv", [{"file": f, "stage": "stylize", "reason": m} for f, m in result.failed],
+              ("file", "stage", "reason"))  # fmt: skip
+    return result

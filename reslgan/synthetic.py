@@ -57,9 +57,19 @@ from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from scipy.spatial.transform import Rotation
 
 from reslgan.motion import POSITION_CHANNELS, Motion
+from reslgan.rotations import (
+    IDENTITY,
+    euler_to_quat,
+    matrix_to_quat,
+    quat_apply,
+    quat_inverse,
+    quat_multiply,
+    quat_to_euler,
+    rotate_about,
+    two_vector_frame,
+)
 from reslgan.skeleton import CMU_UNIT_M, Skeleton
 
 #: Family name the retargeter knows this skeleton by; the ``skeleton`` column of labels.tsv.
@@ -234,30 +244,29 @@ def gait(style: str, action: str) -> Gait:
 # legs' clean frames straighten the release's 20-degree splay exactly, so the IK can assume straight bones.
 
 
-def _clean_frames() -> Rotation:
-    local = Rotation.from_euler("ZYX", tpose_euler(), degrees=True)
-    local_q = local.as_quat()
+def _clean_frames() -> np.ndarray:
+    """Global rest rotations (31, 4) of the T-pose frame, with the thighs turned straight down."""
+    local = euler_to_quat(tpose_euler(), "ZYX")
     for leg in ("LeftUpLeg", "RightUpLeg"):
         x, y = _CMU31_OFFSETS[_J[leg] + 1, :2]
-        local_q[_J[leg]] = Rotation.from_euler("z", -np.arctan2(x, -y)).as_quat()  # thigh straight down
-    local = Rotation.from_quat(local_q)
-    glob = [Rotation.identity()] * 31
+        local[_J[leg]] = euler_to_quat(np.array([-np.arctan2(x, -y)]), "Z", degrees=False)  # thigh straight down
+    glob = np.empty_like(local)
     for k in range(31):
         p = CMU31_PARENTS[k]
-        glob[k] = local[k] if p < 0 else glob[p] * local[k]
-    return Rotation.concatenate(glob)
+        glob[k] = local[k] if p < 0 else quat_multiply(glob[p], local[k])
+    return glob
 
 
 _CLEAN = _clean_frames()
-_CLEAN_PARENT = Rotation.concatenate([Rotation.identity() if p < 0 else _CLEAN[p] for p in CMU31_PARENTS])
+_CLEAN_PARENT = np.stack([IDENTITY if p < 0 else _CLEAN[p] for p in CMU31_PARENTS])
 _LEGS = {  # side -> (thigh, shank, foot, toe) joint indices, +1 left / -1 right
     1: (_J["LeftUpLeg"], _J["LeftLeg"], _J["LeftFoot"], _J["LeftToeBase"]),
     -1: (_J["RightUpLeg"], _J["RightLeg"], _J["RightFoot"], _J["RightToeBase"]),
 }
 _TOE_FLOOR_M = 0.025  # height of the toe joint over the floor with the foot flat
 _FOOT_PITCH = 5.0  # degrees of plantarflexion of a "flat" foot (puts the toe joint ~2.5 cm below the ankle)
-_TOE_VEC_M = _CLEAN[_J["LeftFoot"]].apply(_CMU31_OFFSETS[_J["LeftToeBase"]]) * CMU_UNIT_M
-_ANKLE_HEIGHT_M = _TOE_FLOOR_M - Rotation.from_euler("x", _FOOT_PITCH, degrees=True).apply(_TOE_VEC_M)[1]
+_TOE_VEC_M = quat_apply(_CLEAN[_J["LeftFoot"]], _CMU31_OFFSETS[_J["LeftToeBase"]]) * CMU_UNIT_M
+_ANKLE_HEIGHT_M = _TOE_FLOOR_M - rotate_about(_TOE_VEC_M, np.radians(_FOOT_PITCH), "X")[1]
 _PAD_S = 0.5  # seconds simulated beyond a gait cycle before and after the clip (plants, filters)
 
 
@@ -267,63 +276,9 @@ def _smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sigma_frames
     return smooth * (std / max(float(smooth.std()), 1e-12))
 
 
-# Rotations in the hot path are plain (T, 4) scalar-last quaternion arrays: scipy's Rotation objects cost
-# more in per-call overhead than the arithmetic on a few hundred frames.
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` (apply ``b`` first), broadcast over leading axes."""
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-         aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz],
-        axis=-1,
-    )  # fmt: skip
-
-
-def _qinv(q: np.ndarray) -> np.ndarray:
-    return q * np.array([-1.0, -1.0, -1.0, 1.0])
-
-
-def _qapply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
-    u, w = q[..., :3], q[..., 3:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-_AXES = {"X": 0, "Y": 1, "Z": 2}
-
-
-def _rot(order: str, angles_deg: np.ndarray) -> np.ndarray:
-    """Intrinsic rotations (T, 4): ``angles_deg`` (T, len(order)) about the clean axes, first axis outermost."""
-    angles = np.radians(np.asarray(angles_deg, dtype=np.float64))
-    out = None
-    for k, axis in enumerate(order):
-        q = np.zeros((angles.shape[0], 4))
-        q[:, _AXES[axis]] = np.sin(angles[:, k] / 2)
-        q[:, 3] = np.cos(angles[:, k] / 2)
-        out = q if out is None else _qmul(out, q)
-    return out
-
-
-def _quat_to_zyx(q: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4) -> intrinsic Z, Y, X Euler degrees (..., 3), the channel order of the release."""
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    zr = np.arctan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
-    yr = np.arcsin(np.clip(2 * (y * w - x * z), -1.0, 1.0))
-    xr = np.arctan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
-    return np.degrees(np.stack([zr, yr, xr], axis=-1))
-
-
 def _frame_from_axes(y_axis: np.ndarray, z_hint: np.ndarray) -> np.ndarray:
     """Rotations (T, 4) whose Y column is ``y_axis`` and whose Z column lies toward ``z_hint`` (both (T, 3))."""
-    y = y_axis / np.linalg.norm(y_axis, axis=-1, keepdims=True)
-    z = z_hint - np.sum(z_hint * y, axis=-1, keepdims=True) * y
-    z /= np.linalg.norm(z, axis=-1, keepdims=True)
-    x = np.cross(y, z)
-    return Rotation.from_matrix(np.stack([x, y, z], axis=-1)).as_quat()
+    return matrix_to_quat(two_vector_frame(y_axis, z_hint, axes="YZ")[0])
 
 
 def _subject_bias(subject: str | None) -> np.ndarray:
@@ -401,8 +356,8 @@ def generate_clip(
     k_mid = np.radians(g.knee_stance)
     hip_mid = _ANKLE_HEIGHT_M + np.sqrt(l_thigh**2 + l_shank**2 + 2 * l_thigh * l_shank * np.cos(k_mid))
     # The stance hip joint sits below the root by its offset, turned by the pelvis tilt and (at mid-stance) roll.
-    pelvis_mid = _rot("XZ", np.array([[g.pelvis_tilt, g.pelvis_roll]]))
-    hip_drop = _qapply(pelvis_mid, _CMU31_OFFSETS[_J["LeftUpLeg"]] * CMU_UNIT_M)[0, 1]
+    pelvis_mid = euler_to_quat(np.array([[g.pelvis_tilt, g.pelvis_roll]]), "XZ")
+    hip_drop = quat_apply(pelvis_mid, _CMU31_OFFSETS[_J["LeftUpLeg"]] * CMU_UNIT_M)[0, 1]
     # Walking vaults over a stiff leg (highest at mid-stance); running compresses (lowest at mid-stance).
     root_y = hip_mid - hip_drop + g.bob * (bob_wave if beta < 0.5 else -bob_wave)
     cyc = 2 * np.pi * phase
@@ -411,8 +366,8 @@ def generate_clip(
     root[:, 1] = root_y
     pelvis_yaw = -g.pelvis_yaw * np.cos(cyc)
     pelvis_roll = g.pelvis_roll * np.cos(cyc - np.pi * beta)
-    w_root = _rot("YXZ", np.stack([np.degrees(heading) + pelvis_yaw, np.full(total, g.pelvis_tilt),
-                                   pelvis_roll], axis=1))  # fmt: skip
+    w_root = euler_to_quat(np.stack([np.degrees(heading) + pelvis_yaw, np.full(total, g.pelvis_tilt),
+                                     pelvis_roll], axis=1), "YXZ")  # fmt: skip
 
     a = {}  # joint index -> (T, 4) rotation relative to the parent's clean frame
     a[0] = w_root
@@ -423,12 +378,13 @@ def generate_clip(
     torso_roll = g.torso_roll * np.cos(cyc - np.pi * beta)
     spine = np.stack([-1.5 * pelvis_yaw, np.full(total, g.lean), torso_roll - pelvis_roll], axis=1) / 3
     for k, name in enumerate(("LowerBack", "Spine", "Spine1")):
-        a[_J[name]] = _rot("YXZ", spine + noise[:, k])
+        a[_J[name]] = euler_to_quat(spine + noise[:, k], "YXZ")
     nod = 1.0 * np.cos(2 * cyc)
-    a[_J["Neck"]] = _rot("XZ", np.stack([np.full(total, g.neck), np.full(total, g.head_roll / 2)], 1) + noise[:, 3, :2])
+    neck = np.stack([np.full(total, g.neck), np.full(total, g.head_roll / 2)], 1)
+    a[_J["Neck"]] = euler_to_quat(neck + noise[:, 3, :2], "XZ")
     head_rel = g.head_pitch - g.pelvis_tilt - g.lean - g.neck
-    a[_J["Neck1"]] = _rot("X", (head_rel + nod)[:, None] + noise[:, 4, :1])
-    a[_J["Head"]] = _rot("ZX", np.stack([np.full(total, g.head_roll / 2), -0.5 * nod], 1) + noise[:, 5, :2])
+    a[_J["Neck1"]] = euler_to_quat((head_rel + nod)[:, None] + noise[:, 4, :1], "X")
+    a[_J["Head"]] = euler_to_quat(np.stack([np.full(total, g.head_roll / 2), -0.5 * nod], 1) + noise[:, 5, :2], "ZX")
 
     # Arms swing opposite to the legs: the left arm is forward when the right foot lands (phase 0.5).
     torso_pitch = g.pelvis_tilt + g.lean
@@ -437,21 +393,22 @@ def generate_clip(
         flex = torso_pitch + g.arm_flex + g.arm_swing * swing
         hang = 82.0 - g.arm_abd
         prefix = "Left" if side > 0 else "Right"
-        a[_J[prefix + "Shoulder"]] = _rot("YZ", np.stack([np.full(total, -side * g.protraction),
-                                                          np.full(total, side * g.shrug)], 1) + noise[:, off, :2])
-        a[_J[prefix + "Arm"]] = _rot("XZ", np.stack([-flex, np.full(total, -side * hang)], 1) + noise[:, off + 1, :2])
+        shoulder = np.stack([np.full(total, -side * g.protraction), np.full(total, side * g.shrug)], 1)
+        a[_J[prefix + "Shoulder"]] = euler_to_quat(shoulder + noise[:, off, :2], "YZ")
+        arm = np.stack([-flex, np.full(total, -side * hang)], 1)
+        a[_J[prefix + "Arm"]] = euler_to_quat(arm + noise[:, off + 1, :2], "XZ")
         elbow = np.maximum(g.elbow + g.elbow_swing * swing, 0.0)
-        a[_J[prefix + "ForeArm"]] = _rot("Y", (-side * elbow)[:, None] + noise[:, off + 2, :1])
-        a[_J[prefix + "Hand"]] = _rot("Y", np.full((total, 1), side * g.wrist) + noise[:, off + 3, :1])
+        a[_J[prefix + "ForeArm"]] = euler_to_quat((-side * elbow)[:, None] + noise[:, off + 2, :1], "Y")
+        a[_J[prefix + "Hand"]] = euler_to_quat(np.full((total, 1), side * g.wrist) + noise[:, off + 3, :1], "Y")
 
     # Local rotations: C_parent^-1 * A_j * C_j (identity A where a joint is not driven).
     quats = np.empty((n, 31, 4))
     crop = slice(pad, pad + n)
-    clean, clean_parent_inv = _CLEAN.as_quat(), _qinv(_CLEAN_PARENT.as_quat())
+    clean_parent_inv = quat_inverse(_CLEAN_PARENT)
     for k in range(31):
-        rel = a[k][crop] if k in a else np.array([0.0, 0.0, 0.0, 1.0])
-        quats[:, k] = _qmul(_qmul(clean_parent_inv[k], rel), clean[k])
-    euler = _quat_to_zyx(quats)
+        rel = a[k][crop] if k in a else IDENTITY
+        quats[:, k] = quat_multiply(quat_multiply(clean_parent_inv[k], rel), _CLEAN[k])
+    euler = quat_to_euler(quats, "ZYX")
     euler = np.concatenate([tpose_euler()[None], euler])
     translations = np.broadcast_to(CMU31.offsets, (n + 1, 31, 3)).copy()
     translations[1:, 0] = root[crop] / CMU_UNIT_M
@@ -460,20 +417,6 @@ def generate_clip(
             "speed_mps": float(speed0), "cadence_hz": float(cadence0), "synthetic": True}  # fmt: skip
     return Motion(CMU31, CMU31_CHANNELS, CMU31_ROTATION_ORDERS, euler, translations, float(fps),
                   source=f"synthetic:{style}/{action}/seed={seed}", meta=meta)  # fmt: skip
-
-
-def _yawed(yaw: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Vectors ``v`` ((3,) or (T, 3)) turned about +Y by ``yaw`` (T,) radians."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    v = np.broadcast_to(v, (len(yaw), 3))
-    return np.stack([c * v[:, 0] + s * v[:, 2], v[:, 1], c * v[:, 2] - s * v[:, 0]], axis=1)
-
-
-def _pitched(deg: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Vector ``v`` (3,) pitched about +X by ``deg`` (T,) degrees (+ tips a forward vector down)."""
-    a = np.radians(deg)
-    c, s = np.cos(a), np.sin(a)
-    return np.stack([np.full_like(a, v[0]), c * v[1] - s * v[2], s * v[1] + c * v[2]], axis=1)
 
 
 def _leg(
@@ -495,7 +438,7 @@ def _leg(
     eased, lifted arc. The foot keeps the heading it was planted with and turns during swing.
     """
     thigh_j, shank_j, foot_j, toe_j = _LEGS[side]
-    toe_vec = _CLEAN[foot_j].apply(_CMU31_OFFSETS[toe_j]) * CMU_UNIT_M  # ankle -> toe joint, foot at rest
+    toe_vec = quat_apply(_CLEAN[foot_j], _CMU31_OFFSETS[toe_j]) * CMU_UNIT_M  # ankle -> toe joint, foot at rest
     beta = g.duty
     foot_phase = phase if side > 0 else phase - 0.5
     step = np.floor(foot_phase).astype(np.int64)
@@ -514,7 +457,7 @@ def _leg(
     plant_fwd = np.stack([np.sin(plant_yaw), np.zeros_like(plant_yaw), np.cos(plant_yaw)], axis=1)
     plants = on_path(centre) + hip_off[2] * plant_fwd + lateral * on_path(left)
     plants[:, 1] = _ANKLE_HEIGHT_M
-    toes = plants + _yawed(plant_yaw + toe_out, _pitched(np.array([_FOOT_PITCH]), toe_vec)[0])
+    toes = plants + rotate_about(rotate_about(toe_vec, np.radians(_FOOT_PITCH), "X"), plant_yaw + toe_out, "Y")
     k0, k1 = step - steps[0], step - steps[0] + 1
 
     swing = u >= beta
@@ -524,7 +467,7 @@ def _leg(
     knee_fwd = np.stack([np.sin(yaw + toe_out / 2), np.zeros_like(yaw), np.cos(yaw + toe_out / 2)], 1)
     l1 = np.linalg.norm(_CMU31_OFFSETS[shank_j]) * CMU_UNIT_M
     l2 = np.linalg.norm(_CMU31_OFFSETS[foot_j]) * CMU_UNIT_M
-    hip = root + _qapply(w_root, hip_off)
+    hip = root + quat_apply(w_root, hip_off)
     reach = np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * np.cos(np.radians(4.0)))
 
     def out_of_reach(target: np.ndarray) -> np.ndarray:
@@ -537,7 +480,7 @@ def _leg(
     # takes it, roll further (a few fixed-point steps: needed height -> pitch -> ankle on the toe's circle).
     pre = 0.45 * beta
     pitch = _FOOT_PITCH + g.heel_off * np.clip((u - beta + pre) / pre, 0, 1) ** 2
-    stance_ankle = toes[k0] - _yawed(yaw + toe_out, _pitched(pitch, toe_vec))
+    stance_ankle = toes[k0] - rotate_about(rotate_about(toe_vec, np.radians(pitch), "X"), yaw + toe_out, "Y")
     pivot = ~swing & (u > 0.4 * beta)
     amp, phi = np.hypot(toe_vec[1], toe_vec[2]), np.arctan2(-toe_vec[1], toe_vec[2])  # rise = amp sin(p + phi)
     for _ in range(4):
@@ -547,7 +490,7 @@ def _leg(
         height = stance_ankle[:, 1] + need - toes[k0, 1]
         rolled = np.degrees(np.arcsin(np.clip(height / amp, -1.0, 0.99)) - phi)
         pitch = np.where(need > 0, np.maximum(rolled, pitch), pitch)
-        stance_ankle = toes[k0] - _yawed(yaw + toe_out, _pitched(pitch, toe_vec))
+        stance_ankle = toes[k0] - rotate_about(rotate_about(toe_vec, np.radians(pitch), "X"), yaw + toe_out, "Y")
 
     # Swing: from where stance left the ankle (and its pitch) to the next plant, lifted.
     idx = np.arange(len(u))
@@ -584,13 +527,13 @@ def _leg(
     toe_up = np.degrees(raise_m / 0.12).clip(max=20.0)
     w_ahead = 0.5 * (1 + np.tanh(ahead / 0.03))
     pitch = (pitch + gaussian_filter1d((1 - w_ahead) * heel_up - w_ahead * toe_up, 0.02 * fps)).clip(max=80.0)
-    w_foot = _rot("YX", np.stack([np.degrees(yaw + toe_out), pitch], axis=1))
+    w_foot = euler_to_quat(np.stack([np.degrees(yaw + toe_out), pitch], axis=1), "YX")
     toe_bend = np.clip(pitch - _FOOT_PITCH, 0.0, 40.0)  # toes stay on the floor while the heel is up
     return {
-        thigh_j: _qmul(_qinv(w_root), w_thigh),
-        shank_j: _qmul(_qinv(w_thigh), w_shank),
-        foot_j: _qmul(_qinv(w_shank), w_foot),
-        toe_j: _rot("X", -toe_bend[:, None]),
+        thigh_j: quat_multiply(quat_inverse(w_root), w_thigh),
+        shank_j: quat_multiply(quat_inverse(w_thigh), w_shank),
+        foot_j: quat_multiply(quat_inverse(w_shank), w_foot),
+        toe_j: euler_to_quat(-toe_bend[:, None], "X"),
     }
 
 

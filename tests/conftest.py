@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import shutil
 from pathlib import Path
 
 import pytest
@@ -61,3 +62,14 @@ def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
     pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
     train_gan(index, stats, root / "refine.pt", root / "gan.pt", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
     return root / "gan.pt"
+
+
+def workflow_copy(tmp_path: Path) -> Path:
+    """A scratch copy of the workflow (Snakefile, config, workflow/) to run snakemake in, outside the checkout."""
+    work = tmp_path / "wf"
+    work.mkdir()
+    for name in ("Snakefile", "config.yaml"):
+        shutil.copy(REPO / name, work / name)
+    for name in ("workflow", "config"):
+        shutil.copytree(REPO / name, work / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return work

@@ -12,7 +12,8 @@ import pytest
 from reslgan import bvh, dataset
 from reslgan.atomic import write_tsv
 from reslgan.clips import Clip, load_clips, write_store
-from reslgan.shards import load_index, load_stats, load_windows, split_clips, window_starts, write_shards
+from reslgan.shards import load_index, load_stats, load_windows, split_clips, write_shards
+from reslgan.windows import window_starts
 
 TWELVE_01 = "cmu/mb2010/12_01.bvh"
 

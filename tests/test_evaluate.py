@@ -138,13 +138,14 @@ def evaluated(tmp_path_factory) -> Path:
 
 
 def test_evaluate_writes_every_output(evaluated: Path) -> None:
-    for name in ("metrics.parquet", "summary.md", "summary.csv", "report.html", "classifiers/style.pt",
-                 "classifiers/action.pt", "figures/fig7_ablation.png", "figures/metrics_by_method.png",
-                 "figures/training_curves.png"):  # fmt: skip
+    names = ("metrics.parquet", "summary.md", "summary.csv", "headline.csv", "report.html", "classifiers/style.pt",
+             "classifiers/style_pose.pt", "classifiers/action.pt", "figures/fig7_ablation.png",
+             "figures/metrics_by_method.png", "figures/training_curves.png")  # fmt: skip
+    for name in names:
         assert (evaluated / name).is_file() and (evaluated / name).stat().st_size > 0, name
     for style in ("tired", "zombie"):
-        assert (evaluated / "figures" / f"fig5_time_{style}.png").is_file()
-        assert (evaluated / "figures" / f"fig6_spectrum_{style}.png").is_file()
+        for fig in ("fig5_time", "fig6_spectrum", "fig8_feet"):
+            assert (evaluated / "figures" / f"{fig}_{style}.png").is_file(), (fig, style)
     bvhs = sorted(p.relative_to(evaluated / "samples").parts[0] for p in (evaluated / "samples").rglob("*.bvh"))
     assert set(bvhs) == {"input", "reslgan", "no_recon", "no_refine", "identity", "gram"}
     assert len(list((evaluated / "samples").rglob("*.gif"))) == 1
@@ -152,8 +153,20 @@ def test_evaluate_writes_every_output(evaluated: Path) -> None:
     assert html.count("data:image/png;base64,") >= 7 and "data:image/gif;base64," in html
     assert "Configuration" in html and "note: test" in html and "test_windows" in html
     summary = (evaluated / "summary.md").read_text()
-    assert "style classifier:" in summary and "action classifier:" in summary
+    assert "style classifier:" in summary and "style_pose classifier:" in summary and "action classifier:" in summary
+    assert "## Headline" in summary and "walk+turn" in summary and "skating_real" in summary
     assert not list(evaluated.rglob(".*tmp*")), "temporary files left behind"
+
+
+def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
+    from reslgan.cli import main
+
+    pose = load_classifier(evaluated / "classifiers" / "style_pose.pt")
+    assert pose.model.channels == "pose" and pose.meta["fps"] == FPS and pose.classes == ["neutral", "tired", "zombie"]
+    sample = sorted((evaluated / "samples" / "input").glob("*.bvh"))[0]
+    assert main(["judge", "--classifier", str(evaluated / "classifiers" / "style.pt"), str(sample)]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1].split("\t")
+    assert line[0] == str(sample) and line[1] in ("neutral", "tired", "zombie") and len(line[2].split()) == 6
 
 
 def test_evaluate_metrics_rows(evaluated: Path) -> None:
@@ -173,49 +186,57 @@ def test_evaluate_metrics_rows(evaluated: Path) -> None:
         assert r["export_bone_err_max"] <= 1e-6, r
         assert r["frames"] > 0 and 0.0 <= r["skating_ratio"] <= 1.0
         assert r["pred_style"] in ("neutral", "tired", "zombie") and r["pred_action"] in ("walk", "run")
+        assert r["pred_style_pose"] in ("neutral", "tired", "zombie") and r["jitter"] > 0
+        assert r["group"] == ("run" if r["action"] == "run" else "walk+turn")
         if r["method"] != "real":
             assert r["ms"] > 0 and r["fps"] > 0 and np.isfinite(r["spectral_dist"]) and np.isfinite(r["gram_dist"])
+            assert r["jitter_ratio"] == pytest.approx(r["jitter"] / r["jitter_input"])
     for r in table:
         if r["method"] == "identity":
-            for c in ("traj_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err"):
-                assert r[c] == 0.0, (c, r)
+            # the input exported through IK (float32 store -> float64): the same motion to micrometres
+            for c in ("traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err"):
+                assert r[c] < 1e-4, (c, r)
+            assert r["jitter_ratio"] == pytest.approx(1.0, abs=1e-3)
+            assert r["skating_ratio"] == r["skating_input"]
             assert r["raw_bone_err_max"] < 1e-3  # retargeted input: canonical lengths up to float32 storage
+        if r["method"] == "reslgan":
+            # the root is kept by design: the path is the input's (IK and the foot fix never move the hips)
+            assert r["traj_end_err_m"] < 1e-4 and r["traj_err_m"] < 1e-4, r
         if r["method"] == "real":
-            assert math.isnan(r["traj_err_m"])
+            assert math.isnan(r["traj_err_m"]) and math.isnan(r["jitter_ratio"])
     # Summary: one row per method x style plus an "all" row per method, FMD finite for the generated methods.
     import csv
 
     with open(evaluated / "summary.csv") as fh:
         summary = list(csv.DictReader(fh))
-    overall = {r["method"]: r for r in summary if r["style"] == "all"}
+    overall = {r["method"]: r for r in summary if r["style"] == "all" and r["group"] == "all"}
     assert set(overall) == {"reslgan", "no_recon", "no_refine", "identity", "gram", "real"}
-    assert float(overall["identity"]["traj_err_m"]) == 0.0
+    assert {r["group"] for r in summary if r["style"] == "all"} == {"walk+turn", "run", "all"}
+    assert float(overall["identity"]["traj_err_m"]) < 1e-4
     for m in ("reslgan", "identity", "real"):
         assert np.isfinite(float(overall[m]["FMD"])) and 0.0 <= float(overall[m]["SRA"]) <= 1.0
+        assert 0.0 <= float(overall[m]["SRA_pose"]) <= 1.0
 
 
-def test_gram_judge_matches_baselines_distance() -> None:
-    baselines = pytest.importorskip("reslgan.baselines")
-    from reslgan.evaluate.run import GramJudge
-    from reslgan.models import RefineConfig, RefineNet, TrainedRefine
+def test_gram_style_distance_is_zero_to_itself_and_computed_once() -> None:
+    from reslgan import baselines
+    from reslgan.models import RefineConfig, RefineNet
 
     torch.manual_seed(0)
     net = RefineNet(RefineConfig(channels=(8, 8))).eval()
     rng = np.random.default_rng(0)
     mean, std = rng.normal(size=66).astype(np.float32), rng.uniform(0.5, 2, 66).astype(np.float32)
-    refine = TrainedRefine(net, mean, std, FPS, 32)
     exemplars = [rng.normal(size=(32, 66)) for _ in range(3)]
     clip = rng.normal(size=(45, 66))
-    judge = GramJudge(refine)
-    judge.add_style("tired", exemplars)
-    expected = baselines.gram_style_distance(net, mean, std, clip, exemplars)
-    assert judge.distance(clip, "tired") == pytest.approx(expected, rel=1e-6)
-    assert judge.distance(exemplars[0], "tired") < expected
+    style = baselines.GramStyle(net, mean, std, exemplars)
+    assert style.distance(clip) == pytest.approx(baselines.gram_style_distance(net, mean, std, clip, exemplars))
+    assert baselines.GramStyle(net, mean, std, exemplars[:1]).distance(exemplars[0]) == pytest.approx(0.0, abs=1e-6)
+    assert style.distance(exemplars[0]) < style.distance(clip)
 
 
 def test_inputs_fall_back_to_val_and_real_clips_to_other_splits(tmp_path: Path) -> None:
     from reslgan.clips import Clip, write_store
-    from reslgan.evaluate.run import data_counts, real_clips, select_inputs
+    from reslgan.evaluate.select import data_counts, real_clips, select_inputs
 
     def clip(name: str, style: str) -> Clip:
         return Clip(name, np.zeros((4, 66)), np.zeros((4, 21, 3)), np.zeros((4, 4)), np.zeros(3), FPS,
@@ -236,17 +257,24 @@ def test_inputs_fall_back_to_val_and_real_clips_to_other_splits(tmp_path: Path) 
     counts = {r["style"]: r for r in data_counts(index)}
     assert counts["neutral"]["val_windows"] == 2 and counts["neutral"]["val_clips"] == 1
     assert counts["all"]["train_clips"] == 2 and counts["all"]["test_windows"] == 0
-    with pytest.raises(ValueError, match="no 'zombie' clips in the test or val split"):
+    with pytest.raises(ValueError, match="no 'zombie' clips in the val split"):
         select_inputs(index, [tmp_path / "s.h5"], "zombie", None)
+    tuned = select_inputs(index, [tmp_path / "s.h5"], "neutral", None, split="train")  # tuning on another split
+    assert [c.name for c in tuned.clips] == ["n2"] and tuned.split == "train" and not tuned.notes
+    with pytest.raises(ValueError, match="evaluate.split must be one of train, val, test"):
+        select_inputs(index, [tmp_path / "s.h5"], "neutral", None, split="holdout")
 
 
 def test_config_defaults_and_unknown_keys() -> None:
-    from reslgan.evaluate.run import DEFAULTS, resolve_config
+    from reslgan import config
+    from reslgan.evaluate.run import resolve_config
 
-    cfg, notes = resolve_config({"gram_iterations": 7, "gram_max_clip": 3})
-    assert cfg["gram_iterations"] == 7 and cfg["gram_max_clips"] == DEFAULTS["gram_max_clips"]
-    assert notes == ["unknown evaluate config key(s) ignored: gram_max_clip"]
-    assert resolve_config({"evaluate": {"max_clips": 2}, "seed": 1})[0]["max_clips"] == 2  # whole config given
+    defaults = config.preset_file("evaluate")
+    cfg = resolve_config({"gram_iterations": 7})
+    assert cfg["gram_iterations"] == 7 and cfg["gram_max_clips"] == defaults["gram_max_clips"] == 5
+    assert cfg["fix_feet"] is True and cfg["split"] == "test"
+    with pytest.raises(ValueError, match=r"unknown evaluate config key 'evaluate\.gram_max_clip'"):
+        resolve_config({"gram_max_clip": 3})
     with pytest.raises(ValueError, match="unknown method"):
         resolve_config({"methods": ["reslgan", "cyclegan"]})
 
@@ -257,7 +285,7 @@ def test_low_style_accuracy_is_a_loud_warning(tmp_path: Path) -> None:
     acc = {"n": 40, "accuracy": 0.55, "balanced_accuracy": 0.5, "classes": ["neutral", "old"],
            "per_class": {"neutral": {"n": 40, "accuracy": 0.55}}, "no_test_windows": ["old"]}  # fmt: skip
     env = {"device": "cpu", "cpu_threads": 1, "torch": "x", "python": "3", "total_s": 1.0}
-    summary = EvaluationSummary([], {"style": acc}, "1 clip", ["old"], ["identity"], 60.0, [], env, 0.0, 0.0, [])
+    summary = EvaluationSummary([], [], {"style": acc}, "1 clip", ["old"], ["identity"], 60.0, [], env, 0.0, 0.0, [])
     text = summary_markdown(summary)
     assert "> **WARNING: STYLE CLASSIFIER ACCURACY 55.0% IS BELOW 80%" in text
     assert "no test windows for: old" in text

@@ -1,4 +1,4 @@
-"""Forward/inverse kinematics, Euler/matrix conversions and resampling, with hand-checked values."""
+"""Forward/inverse kinematics and resampling, with hand-checked values (rotation conversions: test_rotations)."""
 
 from __future__ import annotations
 
@@ -9,15 +9,11 @@ from scipy.spatial.transform import Rotation
 from reslgan import bvh
 from reslgan.kinematics import (
     end_site_positions,
-    euler_to_quat,
     forward_kinematics,
     inverse_kinematics,
-    matrix_to_quat,
     motion_positions,
     positions_to_motion,
-    quat_to_matrix,
     resample,
-    slerp,
 )
 from reslgan.skeleton import CANONICAL, Skeleton
 
@@ -61,25 +57,6 @@ def test_fk_three_joint_chain_known_positions():
 def test_fk_rejects_wrong_shapes():
     with pytest.raises(ValueError, match=r"\(T, 21, 4\)"):
         forward_kinematics(CANONICAL, np.zeros((2, 20, 4)), np.zeros((2, 20, 3)))
-
-
-@pytest.mark.parametrize("order", ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"])
-def test_euler_to_quat_matches_scipy(order):
-    euler = np.random.default_rng(1).uniform(-180, 180, size=(500, 3))
-    ours = euler_to_quat(euler, order)
-    ref = Rotation.from_euler(order, euler, degrees=True).as_quat()
-    np.testing.assert_allclose(np.abs(np.sum(ours * ref, axis=-1)), 1.0, atol=1e-12)
-
-
-def test_matrix_quat_round_trip_including_half_turns():
-    quats = Rotation.random(2000, random_state=3).as_quat()
-    half_turns = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0.6, 0.8, 0, 0]], dtype=float)
-    quats = np.concatenate([quats, half_turns])
-    mats = quat_to_matrix(quats)
-    np.testing.assert_allclose(mats, Rotation.from_quat(quats).as_matrix(), atol=1e-12)
-    back = matrix_to_quat(mats)
-    np.testing.assert_allclose(np.abs(np.sum(back * quats, axis=-1)), 1.0, atol=1e-12)
-    assert np.all(back[:, 3] >= 0)
 
 
 def test_ik_round_trip_canonical_lengths():
@@ -163,15 +140,6 @@ def test_resample_halves_and_slerps_midpoints():
     # Same rate: unchanged copy.
     same_q, same_r = resample(quats, root, 30.0, 30.0)
     assert np.array_equal(same_q, quats) and same_q is not quats
-
-
-def test_slerp_takes_the_short_way():
-    a = Rotation.from_euler("y", 170, degrees=True).as_quat()
-    b = -Rotation.from_euler("y", -170, degrees=True).as_quat()  # same as -170, other hemisphere
-    mid = Rotation.from_quat(slerp(a[None], b[None], np.array([0.5]))[0])
-    assert np.degrees(mid.magnitude()) == pytest.approx(180.0, abs=1e-6)  # through 180, not through 0
-    same = slerp(a[None], a[None], np.array([0.3]))[0]
-    np.testing.assert_allclose(np.abs(np.dot(same, a)), 1.0, atol=1e-12)
 
 
 def test_positions_to_motion_survives_bvh_round_trip():

@@ -40,9 +40,10 @@ def walking(n: int = 600, speed: float = 1.2, turn: float = 0.3, swing: float = 
 
 
 def test_identity_has_zero_content_error() -> None:
-    f = features.encode(walking(), FPS)
-    errs = metrics.content_errors(f, f, FPS)
-    assert set(errs) == {"traj_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err"}
+    p = walking()
+    errs = metrics.content_errors(p, p, FPS)
+    assert set(errs) == {"traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err",
+                         "joint_vel_err"}  # fmt: skip
     assert all(v == 0.0 for v in errs.values())
 
 
@@ -50,13 +51,33 @@ def test_forward_speed_offset_gives_known_errors() -> None:
     """+0.1 m/s forward on a straight walk: velocity error 0.1 and a path drifting 0.1 m per second."""
     f = features.encode(walking(turn=0.0), FPS)
     g = f.copy()
-    g[:, metrics.ROOT_FORWARD] += 0.1
+    g[:, features.FORWARD] += 0.1
     vel = metrics.root_velocity_error(f, g)
     assert vel["forward"] == pytest.approx(0.1)
     assert vel["turning"] == pytest.approx(0.0, abs=1e-12) and vel["sideways"] == pytest.approx(0.0, abs=1e-12)
-    # Per 4-s window (240 frames) the gap at frame k is 0.1 k / fps: mean 0.1 * 119.5 / 60.
-    assert metrics.root_trajectory_error(f, g, FPS) == pytest.approx(0.1 * 119.5 / FPS, rel=1e-6)
+    a, b = features.decode(f, FPS), features.decode(g, FPS)
+    # Per 4-s window (240 frames) the gap at frame k is 0.1 k / fps: mean 0.1 * 119.5 / 60, end 0.1 * 239 / 60.
+    mean_gap, end_gap = metrics.trajectory_errors(a, b, FPS)
+    assert mean_gap == pytest.approx(0.1 * 119.5 / FPS, rel=1e-6)
+    assert end_gap == pytest.approx(0.1 * 239 / FPS, rel=1e-6)
+    assert metrics.content_errors(a, b, FPS)["traj_end_err_m"] == pytest.approx(end_gap)
     assert metrics.joint_velocity_error(f, g, FPS) == pytest.approx(0.0, abs=1e-12)
+    # A clip shorter than one window is one window; a constant offset of the whole path is no error.
+    assert metrics.trajectory_errors(a[:100], b[:100], FPS)[1] == pytest.approx(0.1 * 99 / FPS, rel=1e-6)
+    assert metrics.trajectory_errors(a, a + [0.3, 0.0, -0.2], FPS) == pytest.approx((0.0, 0.0), abs=1e-12)
+
+
+def test_jitter_of_a_sine_and_of_noise() -> None:
+    """A 2 Hz sine of amplitude A: the second difference is A 2 (1 - cos(w dt)) / dt^2 |sin| (~A w^2), mean 2/pi."""
+    n, amp, f_hz = 600, 0.05, 2.0
+    t = np.arange(n) / FPS
+    pos = np.zeros((n, 21, 3))
+    pos[:, :, 0] = amp * np.sin(2 * np.pi * f_hz * t)[:, None]
+    expected = amp * 2 * (1 - np.cos(2 * np.pi * f_hz / FPS)) * FPS**2 * 2 / np.pi
+    assert metrics.jitter(pos, FPS) == pytest.approx(expected, rel=2e-3)
+    assert metrics.jitter(pos + [1.0, 2.0, 3.0], FPS) == pytest.approx(expected, rel=2e-3)  # translation-free
+    noisy = pos + np.random.default_rng(0).normal(0.0, 0.001, pos.shape)  # 1 mm of frame noise adds ~7 m/s^2
+    assert metrics.jitter(noisy, FPS) > expected + 5.0
 
 
 def test_joint_velocity_error_of_a_shifted_sine() -> None:
@@ -69,9 +90,9 @@ def test_joint_velocity_error_of_a_shifted_sine() -> None:
 
 
 def test_mismatched_shapes_are_an_error() -> None:
-    f = features.encode(walking(), FPS)
+    p = walking()
     with pytest.raises(ValueError, match="same shape"):
-        metrics.content_errors(f, f[:-1], FPS)
+        metrics.content_errors(p, p[:-1], FPS)
 
 
 def test_sliding_foot_has_known_skating_ratio_and_speed() -> None:

@@ -23,8 +23,8 @@ from reslgan.models import (
     save_refine,
     save_trained,
 )
-from reslgan.models.refine import window_starts
 from reslgan.skeleton import CANONICAL
+from reslgan.windows import window_starts
 
 FPS = 30.0
 SMALL_G = GeneratorConfig(enc_hidden=24, hidden=16)
@@ -83,6 +83,77 @@ def test_generator_starts_near_identity_and_depends_on_style() -> None:
     a, b = gen(x, torch.tensor([0, 0])), gen(x, torch.tensor([1, 1]))
     assert (a - x).abs().mean() < 0.1 * x.abs().mean()  # small last layer: M ~ I before training
     assert not torch.allclose(a, b)  # the style embedding changes the output
+
+
+def test_keep_root_passes_the_root_channels_through_exactly() -> None:
+    torch.manual_seed(0)
+    gen = Generator(2, GeneratorConfig(enc_hidden=24, hidden=16, keep_root=True, output_init_scale=5.0))
+    x = torch.randn(3, 40, 66)
+    y = gen(x, torch.tensor([0, 1, 1]))
+    assert torch.equal(y[..., 63:], x[..., 63:])  # bit for bit: G predicts only the 63 local-pose values
+    assert (y[..., :63] - x[..., :63]).abs().mean() > 1e-2
+    assert gen.dec_linear[-1].out_features == 63
+    (y**2).sum().backward()
+    _assert_all_grads(gen)
+
+
+def test_smoothing_low_passes_the_change_and_keeps_constants() -> None:
+    from reslgan.models.generator import gaussian_kernel, smooth_time
+
+    kernel = gaussian_kernel(2.0)
+    assert kernel.shape == (13,) and kernel.sum().item() == pytest.approx(1.0)
+    const = torch.full((1, 30, 3), 0.7)
+    assert torch.allclose(smooth_time(const, kernel), const, atol=1e-6)  # replicated edges: no droop at the ends
+    t = torch.arange(240, dtype=torch.float32)[None, :, None]
+    slow, fast = torch.sin(2 * torch.pi * t / 60), torch.sin(2 * torch.pi * t / 4)  # 1 Hz and 15 Hz at 60 fps
+    gain = {name: smooth_time(x, kernel)[:, 20:-20].std().item() / x[:, 20:-20].std().item()
+            for name, x in (("slow", slow), ("fast", fast))}  # fmt: skip
+    assert gain["slow"] > 0.97 and gain["fast"] < 0.01  # style-rate motion passes, frame-rate jitter does not
+    torch.manual_seed(0)
+    cfg = GeneratorConfig(enc_hidden=24, hidden=16, output_init_scale=5.0)
+    sharp = Generator(1, cfg)
+    soft = Generator(1, GeneratorConfig(**{**cfg.to_dict(), "smooth_sigma_frames": 2.0}))
+    soft.load_state_dict(sharp.state_dict())  # the filter has no parameters: the same weights load
+    x = torch.randn(1, 120, 66)
+    accel = {n: (g(x, torch.tensor([0])) - x).diff(dim=1).diff(dim=1).abs().mean().item()
+             for n, g in (("sharp", sharp), ("soft", soft))}  # fmt: skip
+    assert accel["soft"] < 0.5 * accel["sharp"]  # white-noise input: the raw change follows it frame by frame
+
+
+def test_pose_discriminator_ignores_the_root_velocities() -> None:
+    torch.manual_seed(0)
+    disc = Discriminator(2, DiscriminatorConfig(channels=12, inputs="pose"))
+    x = torch.randn(2, 30, 66)
+    faster = x.clone()
+    faster[..., 63:] += 3.0  # another speed and turning rate, the same local pose
+    style = torch.tensor([0, 1])
+    assert torch.equal(disc(x, style), disc(faster, style))
+    assert not torch.equal(Discriminator(2, SMALL_D)(x, style), Discriminator(2, SMALL_D)(faster, style))
+    with pytest.raises(ValueError, match="discriminator inputs must be one of all, pose"):
+        DiscriminatorConfig(inputs="root")
+
+
+def test_refine_modes() -> None:
+    from reslgan.models import refine_output
+
+    torch.manual_seed(0)
+    refine = RefineNet(SMALL_R).eval()
+    i = torch.randn(1, 40, 66)
+    m = i + 0.1 * torch.randn(1, 40, 66)
+    with torch.no_grad():
+        assert torch.equal(refine_output("full", refine, m, i), refine(m))
+        assert torch.equal(refine_output("none", refine, m, i), m)
+        # delta: R refines only the change, so an unchanged input comes back exactly
+        assert torch.equal(refine_output("delta", refine, i, i), i)
+        assert torch.allclose(refine_output("delta", refine, m, i), i + refine(m) - refine(i), atol=1e-6)
+    with pytest.raises(ValueError, match="full, delta, none"):
+        refine_output("half", refine, m, i)
+    linear = RefineNet(RefineConfig(channels=(12, 10), dropout=0.0, upsample="linear")).eval()
+    linear.load_state_dict(refine.state_dict())
+    with torch.no_grad():  # nearest upsampling leaves a step every 4 frames; linear does not
+        steps = {n: r(i).diff(dim=1).diff(dim=1).abs().mean().item()
+                 for n, r in (("nearest", refine), ("linear", linear))}  # fmt: skip
+    assert steps["linear"] < steps["nearest"]
 
 
 def test_residual_stack_is_identity_when_lstms_output_zero() -> None:
@@ -153,13 +224,14 @@ def test_reconstruction_loss_zero_for_identity_and_monotone_in_damage(clips, sta
     raw = torch.from_numpy(clips)
     neutral = (raw - rec.mean) / rec.std
     terms = rec(neutral, neutral)
-    assert set(terms) == set(losses.RECONSTRUCTION_TERMS)
+    assert set(terms) == set(losses.RECONSTRUCTION_TERMS) - set(losses.FOOT_TERMS)  # no contacts given
     for key in ("root_velocity", "trajectory", "joint_velocity"):
         assert terms[key].item() == 0.0
     assert terms["bone_length"].item() < 1e-12  # float32 positions, exact canonical bones
 
     weights = dict.fromkeys(losses.RECONSTRUCTION_TERMS, 1.0)
     prev_total, prev = -1.0, dict.fromkeys(terms, -1.0)
+    assert rec(neutral, neutral, torch.ones(*clips.shape[:2], 4))["foot_contact"].item() == 0.0
     for k in range(6):  # trajectory damage: the root drifts forward faster and turns
         damaged = raw.clone()
         damaged[..., 64] += 0.1 * k
@@ -181,6 +253,29 @@ def test_reconstruction_loss_zero_for_identity_and_monotone_in_damage(clips, sta
     # bones 16 % too long: the mean squared error is (0.16 * L)^2 averaged over the canonical bones
     expected = float(np.mean((0.2 * CANONICAL.bone_lengths()[1:]) ** 2))
     assert prev_bone == pytest.approx(expected, rel=1e-3)
+
+
+def test_foot_terms_measure_a_planted_foot_that_slides_or_floats(clips, stats) -> None:
+    """Left toe planted on every frame (the others in the air): sliding it at v m/s costs v^2, lifting it h, h^2."""
+    mean, std = stats
+    rec = losses.ReconstructionLoss(torch.from_numpy(mean), torch.from_numpy(std), FPS)
+    raw = torch.from_numpy(clips).double()
+    raw[..., 63] = 0.0  # no turning: the character's frame does not rotate, so local x is a fixed world direction
+    rec = rec.double()
+    contacts = torch.zeros(*clips.shape[:2], 4, dtype=torch.float64)
+    contacts[..., 1] = 1.0  # LeftToeBase
+    toe = 3 * CANONICAL.index("LeftToeBase")
+    t = torch.arange(clips.shape[1], dtype=torch.float64) / FPS
+    slid, lifted = raw.clone(), raw.clone()
+    slid[..., toe] += 0.3 * t  # local x: sideways in the character's frame, 0.3 m/s
+    lifted[..., toe + 1] += 0.02
+    norm = (raw - rec.mean) / rec.std
+    for damaged, key, expected in ((slid, "foot_contact", 0.3**2), (lifted, "foot_height", 0.02**2)):
+        terms = rec((damaged - rec.mean) / rec.std, norm, contacts)
+        assert terms[key].item() == pytest.approx(expected, rel=1e-6)
+    # contacts elsewhere: the same damage is free (only the input's planted feet are held)
+    contacts[..., 1], contacts[..., 3] = 0.0, 1.0
+    assert rec((slid - rec.mean) / rec.std, norm, contacts)["foot_contact"].item() == pytest.approx(0.0, abs=1e-12)
 
 
 def test_adversarial_losses_values() -> None:
@@ -221,7 +316,7 @@ def test_model_files_load_weights_only_and_stylize(tmp_path, clips, stats) -> No
     mean, std = stats
     torch.manual_seed(0)
     gen, refine = Generator(2, SMALL_G).eval(), RefineNet(SMALL_R).eval()
-    for variant in ("full", "no_refine"):
+    for variant in ("full", "no_refine"):  # files without refine_mode: full -> R(M), no_refine -> M
         path = tmp_path / f"{variant}.pt"
         save_trained(path, gen, refine, _meta(mean, std, variant))
         raw = torch.load(path, weights_only=True)
@@ -239,13 +334,23 @@ def test_model_files_load_weights_only_and_stylize(tmp_path, clips, stats) -> No
         with pytest.raises(ValueError, match="tired, zombie"):
             model.stylize(clip, "happy")
 
+    # A keep-root model in delta mode: the root channels come back as the input's float64 values.
+    keep = Generator(2, GeneratorConfig(enc_hidden=24, hidden=16, keep_root=True)).eval()
+    save_trained(tmp_path / "keep.pt", keep, refine, {**_meta(mean, std, "full"), "refine_mode": "delta",
+                                                      "generator_config": keep.config.to_dict()})  # fmt: skip
+    model = load_trained(tmp_path / "keep.pt")
+    assert model.refine_mode == "delta"
+    clip = np.concatenate([clips[0], clips[1]]).astype(np.float64)
+    out = model.stylize(clip, "tired")
+    assert np.array_equal(out[:, 63:], clip[:, 63:]) and np.abs(out[:, :63] - clip[:, :63]).max() > 1e-4
+
     rpath = tmp_path / "refine.pt"
     save_refine(rpath, refine, {"refine_config": SMALL_R.to_dict(), "mean": mean.tolist(), "std": std.tolist(),
                                 "fps": FPS, "window": 32, "styles": ["neutral", "tired"]})  # fmt: skip
     assert torch.load(rpath, weights_only=True)["format"] == "reslgan-refine-v1"
     trained = load_refine(rpath)
-    acts = trained.encode(clips[0])
-    assert [a.shape for a in acts] == [(12, 20), (10, 10)]
-    assert trained.reconstruct(clips[0]).shape == (40, 66)
+    acts = trained.refine.encode(torch.from_numpy(clips[0])[None])
+    assert [tuple(a.shape) for a in acts] == [(1, 12, 20), (1, 10, 10)]
+    assert trained.window == 32 and trained.styles == ["neutral", "tired"]
     with pytest.raises(ValueError, match="reslgan-gan-v1"):
         load_trained(rpath)

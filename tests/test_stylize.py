@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -256,3 +258,115 @@ def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
     np.testing.assert_allclose(motion_positions(clip.motion(FPS)), clip.final, atol=1e-9)
     with pytest.raises(ValueError, match="runs at 60 fps"):
         stylize.stylize_clip(SlidingModel(), clean, 30.0, "slide")
+
+
+# ------------------------------------------------------------------------------------ one path, batches
+
+
+@pytest.mark.shared
+def test_cli_output_is_what_evaluation_measures(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
+    """The evaluation stylises the data stage's clip with stylize_clip; the CLI's BVH holds the same motion."""
+    from reslgan import dataset
+    from reslgan.cli import main
+
+    src = shared_mocap / CMU_WALK
+    out = tmp_path / "cli.bvh"
+    assert main(["stylize", str(src), "--model", str(tiny_model), "--style", "tired", "-o", str(out)]) == 0
+    clip = dataset.prepare_clip({"clip": "c", "path": str(src), "action": "walk", "style": "neutral"}, FPS)
+    evaluated = stylize.stylize_clip(stylize.load_model(tiny_model), clip.positions, FPS, "tired").final
+    from_file = motion_positions(bvh.read(out))
+    # the clip store keeps float32 positions and the BVH 6 decimals of degrees: equal to a tenth of a millimetre
+    assert from_file.shape == evaluated.shape and np.abs(from_file - evaluated).max() < 1e-4
+
+
+@pytest.mark.shared
+def test_batch_stylize_cli_skips_bad_inputs(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
+
+    inputs = tmp_path / "in"
+    (inputs / "sub").mkdir(parents=True)
+    (inputs / "sub" / "walk.bvh").write_bytes((shared_mocap / CMU_WALK).read_bytes())
+    (inputs / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n")
+    bandai = shared_mocap / BANDAI_WALK
+    out = tmp_path / "out"
+    args = ["stylize", str(inputs), str(bandai), str(tmp_path / "nope.bvh"), "--model", str(tiny_model),
+            "--style", "tired", "--style", "old", "-o", str(out)]  # fmt: skip
+    proc = subprocess.run([sys.executable, "-m", "reslgan", *args], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr  # two inputs failed: reported, skipped, exit 2 at the end
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 2 and any(f"{inputs / 'broken.bvh'}:" in e for e in errors)
+    assert any("nope.bvh: No such file" in e for e in errors)
+    written = sorted(str(p.relative_to(out)) for p in out.rglob("*.bvh"))
+    assert written == ["old/dataset-1_walk_normal_001.bvh", "old/walk.bvh", "tired/dataset-1_walk_normal_001.bvh",
+                       "tired/walk.bvh"]  # fmt: skip
+    assert not [p for p in out.rglob("*") if p.name.startswith(".")]  # nothing half-written
+    assert "4 file(s) written (2 style(s)), 2 input(s) failed" in proc.stdout
+    # each output is the single-file result for that input and style
+    one = stylize.stylize_file(tiny_model, "old", bandai, tmp_path / "one.bvh")
+    assert one.frames == bvh.read(out / "old" / "dataset-1_walk_normal_001.bvh").n_frames
+    np.testing.assert_allclose(motion_positions(bvh.read(out / "old" / "dataset-1_walk_normal_001.bvh")),
+                               motion_positions(bvh.read(tmp_path / "one.bvh")), atol=1e-9)  # fmt: skip
+
+
+def test_batch_names_must_not_collide(tmp_path: Path) -> None:
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        (tmp_path / d / "walk.bvh").write_text("x")
+    files, bad = stylize.collect_inputs([tmp_path / "a", tmp_path / "b", tmp_path / "none"])
+    assert [p.name for p in files] == ["walk.bvh", "walk.bvh"] and bad[0][1].endswith("No such file or directory")
+    with pytest.raises(ValueError, match=r"two inputs would write the same output name walk\.bvh"):
+        stylize.output_paths(files, ["old"], tmp_path / "out")
+
+
+@pytest.mark.shared
+def test_stylize_library_writes_index_and_rejects(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
+    (tmp_path / "bad.bvh").write_text("not a bvh")
+    result = stylize.stylize_library(tiny_model, [shared_mocap / CMU_WALK, tmp_path / "bad.bvh"], tmp_path / "lib",
+                                     progress=False)  # fmt: skip
+    assert len(result.reports) == 2 and len(result.failed) == 1  # every style of the model: old, tired
+    index = (tmp_path / "lib" / "index.tsv").read_text().splitlines()
+    assert index[0].split("\t")[:3] == ["input", "style", "output"] and len(index) == 3
+    rejects = (tmp_path / "lib" / "rejects.tsv").read_text().splitlines()
+    assert len(rejects) == 2 and "bad.bvh" in rejects[1] and "\tstylize\t" in rejects[1]
+    with pytest.raises(ValueError, match=r"on_bad_input: fail.*bad\.bvh"):
+        stylize.stylize_library(tiny_model, [tmp_path / "bad.bvh"], tmp_path / "lib2", on_bad_input="fail",
+                                progress=False)  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------- streaming
+
+
+@pytest.mark.shared
+def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
+    """A stream of frames gives the offline stylisation (same R window) frame by frame, latency frames late."""
+    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
+    from reslgan.streaming import Streamer
+
+    positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
+    feats = features.encode(positions, FPS)
+    torch.manual_seed(0)
+    gen = Generator(2, GeneratorConfig(enc_hidden=32, hidden=24, keep_root=True, output_init_scale=3.0))
+    ref = RefineNet(RefineConfig(channels=(16, 16), upsample="linear"))
+    meta = {"styles": ["old", "tired"], "neutral": "neutral", "mean": feats.mean(0).tolist(),
+            "std": np.maximum(feats.std(0), 1e-3).tolist(), "generator_config": gen.config.to_dict(),
+            "refine_config": ref.config.to_dict(), "variant": "full", "fps": FPS, "refine_window": 16,
+            "refine_hop": 8, "refine_mode": "delta", "smooth_sigma_frames": 3.0}  # fmt: skip
+    save_trained(tmp_path / "m.pt", gen.eval(), ref.eval(), meta)
+    model = stylize.load_model(tmp_path / "m.pt")
+    offline = stylize.stylize_clip(model, positions, FPS, "tired", fix_feet=False)
+    stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
+    assert stream.latency == 16 + 16 + 9  # facing window, refine window, low-pass radius (frames)
+    out, delays = [], []
+    for k, frame in enumerate(positions):
+        got = stream.push(frame)
+        delays += [k - f.index for f in got]
+        out += got
+    # a frame comes out at most `latency` frames after it went in (R runs every hop frames: some wait less)
+    assert max(delays) == stream.latency and min(delays) == stream.latency - 8 + 1
+    out += stream.flush()
+    assert [f.index for f in out] == list(range(len(positions)))
+    streamed = np.stack([f.positions for f in out])
+    assert np.abs(streamed - offline.final).max() < 1e-4  # metres, every frame (this clip ends on a hop)
+    assert np.abs(np.stack([f.quats for f in out]) - offline.quats).max() < 1e-4
+    assert np.abs(streamed - positions).max() > 1e-3  # and it did stylise
+    with pytest.raises(ValueError, match="has ended"):
+        stream.push(positions[0])

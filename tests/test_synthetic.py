@@ -105,6 +105,22 @@ def test_clip_shape_tpose_frame_and_determinism() -> None:
     assert other_fps.n_frames == 61 and other_fps.fps == 30.0
 
 
+def test_clip_values_are_pinned() -> None:
+    # Frame 30 of one clip, as written before the rotation code moved to reslgan.rotations (its quaternion
+    # arithmetic and scipy's Euler extraction agree to ~1e-12 degrees): refactors must not move the data.
+    clip = synthetic.generate_clip("zombie", "walk", seed=3, seconds=0.5, subject="syn01")
+    expected = {
+        "Hips": [-16.906152269, -71.131895093, 19.059049184],
+        "LeftUpLeg": [-15.810883614, 2.209566304, 3.766831436],
+        "LeftFoot": [0.519452056, 2.099996177, -4.972377238],
+        "Spine1": [3.337480255, -1.253374718, 1.006721423],
+        "RightArm": [-17.119537849, 80.981044499, -107.321095557],
+    }
+    for name, zyx in expected.items():
+        np.testing.assert_allclose(clip.euler[30, J[name]], zyx, atol=1e-8, err_msg=name)
+    np.testing.assert_allclose(clip.translations[30, 0], [-19.471646655, 16.574749059, 18.081426846], atol=1e-8)
+
+
 def test_same_seed_gives_the_same_start_and_turning_for_every_style() -> None:
     a = positions_m(synthetic.generate_clip("neutral", "walk", seed=3, seconds=2.0))[:, 0, [0, 2]]
     b = positions_m(synthetic.generate_clip("tired", "walk", seed=3, seconds=2.0))[:, 0, [0, 2]]

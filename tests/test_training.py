@@ -21,12 +21,13 @@ from scipy.spatial.transform import Rotation
 from reslgan import features, losses
 from reslgan.clips import Clip, write_store
 from reslgan.kinematics import forward_kinematics
-from reslgan.models import Generator, GeneratorConfig, load_refine, load_trained
+from reslgan.models import Generator, GeneratorConfig, load_refine, load_trained, resolve_device
+from reslgan.plots import read_log
 from reslgan.shards import load_windows, write_shards
 from reslgan.skeleton import CANONICAL
-from reslgan.train import PRESETS, TrainingDivergedError, resolve_config, resolve_device
-from reslgan.train.checkpoint import checkpoint_dir, list_checkpoints, read_log
-from reslgan.train.gan import LOG_FIELDS, train_gan, variant_weights
+from reslgan.train import PRESET_NAMES, TrainingDivergedError, resolve_config, variant_names
+from reslgan.train.checkpoint import checkpoint_dir, list_checkpoints
+from reslgan.train.gan import LOG_FIELDS, train_gan
 from reslgan.train.refine import pretrain_refine
 
 FPS = 30.0
@@ -153,7 +154,7 @@ def test_gan_moves_outputs_toward_target_styles(shards, refined, gan_full) -> No
 
 def test_gan_log_curve_checkpoints_and_files_load_weights_only(refined, gan_full) -> None:
     log = read_log(gan_full.with_suffix(".csv"))
-    assert list(log) == list(LOG_FIELDS)
+    assert list(log) == ["step", *LOG_FIELDS, "seconds", "data_wait_s"]
     assert log["step"].tolist() == list(range(1, 201)) and np.isfinite(log["g_loss"]).all()
     assert (log["data_wait_s"] < log["seconds"]).all()
     assert gan_full.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"
@@ -172,10 +173,15 @@ def test_gan_log_curve_checkpoints_and_files_load_weights_only(refined, gan_full
 
 
 def test_variants_and_adversarial_kinds_train(shards, refined, tmp_path) -> None:
-    assert variant_weights({"refine": 1.0, "root_velocity": 2.0, "adversarial": 1.0}, "no_recon")["root_velocity"] == 0
-    assert variant_weights({"refine": 1.0, "adversarial": 1.0}, "no_refine")["refine"] == 0
+    no_recon = resolve_config(BASE, "no_recon")["gan"]["weights"]
+    assert all(no_recon[k] == 0 for k in losses.RECONSTRUCTION_TERMS) and no_recon["refine"] == 5.0
+    no_refine = resolve_config(BASE, "no_refine")
+    assert no_refine["gan"]["weights"]["refine"] == 0 and no_refine["stylize"]["refine_mode"] == "none"
+    baseline = resolve_config(BASE, "baseline")
+    assert not baseline["generator"]["keep_root"] and baseline["discriminator"]["inputs"] == "all"
+    assert variant_names()[:3] == ("full", "no_recon", "no_refine")
     with pytest.raises(ValueError, match="full, no_recon, no_refine"):
-        variant_weights({}, "no_gan")
+        resolve_config(BASE, "no_gan")
     for variant, kind in (("no_recon", "bce"), ("no_refine", "hinge")):
         cfg = {**BASE, "gan": {"max_steps": 4, "adversarial": kind}}
         out = tmp_path / variant / "gan.pt"
@@ -305,7 +311,7 @@ def test_changed_config_starts_over(shards, tmp_path) -> None:
 
 
 def test_config_presets_and_validation(monkeypatch) -> None:
-    assert set(PRESETS) == {"default", "paper", "ci"}
+    assert set(PRESET_NAMES) == {"default", "paper", "ci"}
     paper = resolve_config({"preset": "paper"})
     assert paper["gan"]["lr_g"] == paper["gan"]["lr_d"] == paper["refine"]["lr"] == 1e-5
     assert paper["gan"]["decay_start_epoch"] == 200

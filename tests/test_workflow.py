@@ -10,23 +10,14 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
+from conftest import workflow_copy
 
 from reslgan.shards import load_index
 
-REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).with_name("snakemake")
 
 pytestmark = pytest.mark.slow
-
-
-def _workdir(tmp_path: Path) -> Path:
-    work = tmp_path / "wf"
-    work.mkdir()
-    for name in ("Snakefile", "config.yaml"):
-        shutil.copy(REPO / name, work / name)
-    for name in ("workflow", "config"):
-        shutil.copytree(REPO / name, work / name, ignore=shutil.ignore_patterns("__pycache__"))
-    return work
 
 
 def _snakemake(work: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
@@ -43,7 +34,7 @@ def _snakemake(work: Path, *args: str, timeout: float = 900) -> subprocess.Compl
 @pytest.mark.parametrize("overlay", [None, "config/ci.yaml", "config/shared.yaml"])
 def test_lint_finds_only_the_justified_conda_note(tmp_path: Path, overlay: str | None) -> None:
     """README 'Linting' explains the one finding left: rules name no conda env (the venv is the env)."""
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     args = [str(SNAKEMAKE), "--lint"] + (["--configfile", overlay] if overlay else [])
     proc = subprocess.run(args, cwd=work, capture_output=True, text=True, timeout=120,
                           env={"PATH": f"{SNAKEMAKE.parent}:/usr/bin:/bin", "HOME": str(work)})  # fmt: skip
@@ -53,7 +44,7 @@ def test_lint_finds_only_the_justified_conda_note(tmp_path: Path, overlay: str |
 
 
 def test_ci_config_until_shards(tmp_path: Path) -> None:
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     _snakemake(work, "--configfile", "config/ci.yaml", "--until", "shards")
     index = load_index(work / "data" / "shards" / "index.parquet")
     assert set(index["style"]) == {"neutral", "tired", "zombie"}
@@ -66,7 +57,7 @@ def test_ci_config_until_shards(tmp_path: Path) -> None:
 
 
 def test_bad_file_is_rejected_or_stops_the_run(tmp_path: Path) -> None:
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     folder = work / "mine"
     folder.mkdir()
     _snakemake(work, "--configfile", "config/ci.yaml", "--until", "synthesize")
@@ -98,7 +89,7 @@ def test_bad_file_is_rejected_or_stops_the_run(tmp_path: Path) -> None:
 
 
 def test_shared_config_until_shards(tmp_path: Path, shared_mocap: Path) -> None:
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     overlay = work / "where.yaml"
     overlay.write_text(f"bvh_dir:\n  root: {shared_mocap}\n  labels: {shared_mocap / 'MANIFEST.tsv'}\n")
     _snakemake(work, "--configfile", "config/shared.yaml", str(overlay), "--until", "shards")
@@ -115,7 +106,7 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     import pyarrow.parquet as pq
     import torch
 
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     _snakemake(work, "results/eval", "--configfile", "config/ci.yaml", timeout=1500)
     models = work / "results" / "models"
     for name in ("refine", "gan_full", "gan_no_recon", "gan_no_refine"):
@@ -143,10 +134,51 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     jobs.pop("total", None)
     assert jobs == {"train_gan": "3", "evaluate": "1"}, jobs
 
+    # A library of clips stylised by the workflow: every input into every style, a bad file reported and skipped
+    library = work / "library"
+    library.mkdir()
+    raw = sorted((work / "data" / "raw" / "synthetic").glob("neutral_*.bvh"))[:2]
+    for path in raw:
+        shutil.copy(path, library / path.name)
+    (library / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n")
+    overlay = work / "library.yaml"
+    overlay.write_text(f"stylize:\n  inputs: [{library}]\n")
+    _snakemake(work, "results/stylized", "--configfile", "config/ci.yaml", str(overlay))
+    out = work / "results" / "stylized"
+    written = sorted(str(p.relative_to(out)) for p in out.rglob("*.bvh"))
+    assert written == sorted(f"{s}/{p.name}" for s in ("tired", "zombie") for p in raw), written
+    with open(out / "rejects.tsv") as fh:
+        rejects = list(csv.DictReader(fh, delimiter="\t"))
+    assert [r["file"] for r in rejects] == [str(library / "broken.bvh")] and rejects[0]["stage"] == "stylize"
+    with open(out / "index.tsv") as fh:
+        assert len(list(csv.DictReader(fh, delimiter="\t"))) == 4
+
+
+def test_headline_over_training_seeds(tmp_path: Path) -> None:
+    """results/seeds/summary.md: the same data split, one model set and evaluation per training seed."""
+    work = workflow_copy(tmp_path)
+    overlay = work / "seeds.yaml"
+    overlay.write_text("seeds: [0, 1]\nvariants: [full]\nevaluate:\n  methods: [reslgan, identity]\n")
+    proc = _snakemake(work, "results/seeds/summary.md", "--configfile", "config/ci.yaml", str(overlay), timeout=1500)
+    jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))
+    assert jobs["pretrain_refine_seed"] == "2" and jobs["train_gan_seed"] == "2" and jobs["evaluate_seed"] == "2"
+    a = torch.load(work / "results" / "seeds" / "0" / "models" / "gan_full.pt", weights_only=True)
+    b = torch.load(work / "results" / "seeds" / "1" / "models" / "gan_full.pt", weights_only=True)
+    assert a["meta"]["seed"] == 0 and b["meta"]["seed"] == 1
+    assert any(not torch.equal(a["generator"][k], b["generator"][k]) for k in a["generator"])  # other weights
+    summary = (work / "results" / "seeds" / "summary.md").read_text()
+    assert "Headline over training seeds 0, 1" in summary and "±" in summary
+    with open(work / "results" / "seeds" / "headline_seeds.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    identity = [r for r in rows if r["method"] == "identity" and r["group"] == "all"][0]
+    # the same inputs for every seed: identity's content error is 0 in each, so its interval is 0 too
+    assert float(identity["traj_end_err_m"]) < 1e-6 and float(identity["traj_end_err_m_ci95"]) < 1e-6
+    assert int(identity["seeds"]) == 2
+
 
 def test_cmu_source_from_a_local_mirror(tmp_path: Path, shared_mocap: Path) -> None:
     """The default source kind, with a local mirror folder standing in for the public one."""
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     overlay = work / "mirror.yaml"
     overlay.write_text(
         f"download:\n  source: {shared_mocap / 'cmu' / 'mb2010'}\n  trials:\n"
@@ -161,7 +193,7 @@ def test_cmu_source_from_a_local_mirror(tmp_path: Path, shared_mocap: Path) -> N
 
 
 def test_offline_download_is_one_clear_error(tmp_path: Path) -> None:
-    work = _workdir(tmp_path)
+    work = workflow_copy(tmp_path)
     overlay = work / "offline.yaml"
     overlay.write_text("download:\n  source: 'http://127.0.0.1:9/{trial}.bvh'\n  retries: 0\n  timeout_s: 2\n")
     with pytest.raises(AssertionError) as failed:

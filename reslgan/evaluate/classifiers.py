@@ -6,6 +6,10 @@ accuracy, CRA); the Fréchet motion distance (FMD) compares the classifier's pen
 generated and real windows. Both judges are the same small 1-D convolutional net over normalised
 features with mean+max temporal pooling, so they take windows or whole clips of any length. Training
 is on CPU, class-balanced and seeded; the best epoch on the validation split is kept.
+
+``channels="pose"`` makes a judge that sees only the 63 local-pose values (the root velocities are
+held at their mean): real tired and old walks are slower than neutral ones, so a judge that sees the
+speed could call a slowed-down walk "old" whatever its pose. SRA is reported by both judges.
 """
 
 from __future__ import annotations
@@ -19,8 +23,10 @@ import torch
 from torch import nn
 
 from reslgan.atomic import atomic_output
+from reslgan.features import N_FEATURES, ROOT
+from reslgan.windows import window_starts
 
-N_FEATURES = 66
+CHANNELS = ("all", "pose")
 
 
 class MotionClassifier(nn.Module):
@@ -30,12 +36,21 @@ class MotionClassifier(nn.Module):
     normalises by itself.
     """
 
-    def __init__(self, n_classes: int, width: int = 64, embed_dim: int = 128, dropout: float = 0.2) -> None:
+    def __init__(
+        self, n_classes: int, width: int = 64, embed_dim: int = 128, dropout: float = 0.2, channels: str = "all"
+    ) -> None:
         super().__init__()
         if n_classes < 1:
             raise ValueError(f"a classifier needs at least one class, got {n_classes}")
+        if channels not in CHANNELS:
+            raise ValueError(f"classifier channels must be one of {', '.join(CHANNELS)}, got {channels!r}")
+        self.channels = channels
         self.register_buffer("mean", torch.zeros(N_FEATURES))
         self.register_buffer("std", torch.ones(N_FEATURES))
+        mask = torch.ones(N_FEATURES)
+        if channels == "pose":
+            mask[ROOT] = 0.0
+        self.register_buffer("mask", mask, persistent=False)
         self.convs = nn.Sequential(
             nn.Conv1d(N_FEATURES, width, 5, padding=2),
             nn.LeakyReLU(0.2),
@@ -51,7 +66,7 @@ class MotionClassifier(nn.Module):
         """Penultimate features (B, embed_dim) of raw feature windows (B, T, 66)."""
         if x.dim() != 3 or x.shape[-1] != N_FEATURES:
             raise ValueError(f"classifier input must be (B, T, {N_FEATURES}), got {tuple(x.shape)}")
-        h = self.convs(((x - self.mean) / self.std).transpose(1, 2))
+        h = self.convs(((x - self.mean) / self.std * self.mask).transpose(1, 2))
         return self.embed_layer(torch.cat([h.mean(dim=-1), h.amax(dim=-1)], dim=-1))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -94,13 +109,9 @@ class Classifier:
     def clip_windows(self, features: np.ndarray) -> np.ndarray:
         """A whole clip (T, 66) cut into classifier windows (half-overlapping; the clip itself if shorter)."""
         features = np.asarray(features, dtype=np.float32)
-        n, w = features.shape[0], self.window
-        if n <= w:
-            return features[None]
-        starts = np.arange(0, n - w + 1, max(1, w // 2))
-        if starts[-1] != n - w:
-            starts = np.append(starts, n - w)
-        return features[starts[:, None] + np.arange(w)[None]]
+        starts = window_starts(features.shape[0], self.window, max(1, self.window // 2), whole_if_short=True)
+        width = min(self.window, features.shape[0])
+        return features[starts[:, None] + np.arange(width)[None]]
 
     def predict_clip(self, features: np.ndarray) -> tuple[str, np.ndarray]:
         """The class of a whole clip (T, 66): mean softmax over its windows; returns (name, probabilities)."""
@@ -149,6 +160,7 @@ def train_classifier(
     width: int = 64,
     noise: float = 0.05,
     seed: int = 0,
+    channels: str = "all",
 ) -> Classifier:
     """Train on windows (N, W, 66) with string labels; early-stops on balanced validation accuracy.
 
@@ -184,7 +196,7 @@ def train_classifier(
         val_y = np.array([classes.index(c) for c in vl[keep]], dtype=np.int64)
         val_source = "val split"
 
-    model = MotionClassifier(len(classes), width=width)
+    model = MotionClassifier(len(classes), width=width, channels=channels)
     model.mean.copy_(torch.as_tensor(np.asarray(mean, dtype=np.float32)))
     model.std.copy_(torch.as_tensor(np.maximum(np.asarray(std, dtype=np.float32), 1e-3)))
     clf = Classifier(model, classes, label, int(windows.shape[1]))
@@ -231,7 +243,8 @@ def train_classifier(
     model.load_state_dict(best_state)
     model.eval()
     clf.meta = {
-        "label": label, "classes": classes, "window": int(w), "width": int(width), "seed": int(seed),
+        "label": label, "classes": classes, "window": int(w), "width": int(width), "channels": channels,
+        "seed": int(seed),
         "n_train": int(len(y)), "n_val": int(len(val_y)), "val_source": val_source,
         "best_epoch": int(best_epoch), "val_balanced_accuracy": float(best[0]), "history": history,
     }  # fmt: skip
@@ -254,7 +267,7 @@ def load_classifier(path: Path) -> Classifier:
     except Exception as exc:  # name the file whatever torch raised
         raise ValueError(f"{path}: not a saved classifier ({exc})") from exc
     meta = blob["meta"]
-    model = MotionClassifier(len(meta["classes"]), width=int(meta["width"]))
+    model = MotionClassifier(len(meta["classes"]), width=int(meta["width"]), channels=str(meta.get("channels", "all")))
     model.load_state_dict(blob["state_dict"])
     model.eval()
     return Classifier(model, list(meta["classes"]), str(meta["label"]), int(meta["window"]), dict(meta))

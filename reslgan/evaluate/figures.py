@@ -1,4 +1,4 @@
-"""Evaluation figures (matplotlib Agg, PNG): the paper's Figs. 5-7, training curves and metric bars.
+"""Evaluation figures (matplotlib Agg, PNG): the paper's Figs. 5-7, hips and feet over time, training curves, bars.
 
 Every function draws one figure into a fresh ``Figure`` (no pyplot state, safe in parallel jobs) and
 writes it atomically; each returns the path written.
@@ -6,17 +6,16 @@ writes it atomically; each returns the path written.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from reslgan.atomic import atomic_output
+from reslgan.footfix import contact_segments
+from reslgan.plots import read_log, running_mean, save_figure
 from reslgan.skeleton import CANONICAL
 
 #: Joints of Fig. 5 (the paper plots the trunk: hips, spine, neck and head).
@@ -24,7 +23,8 @@ TRUNK_JOINTS = ("Hips", "Spine", "Neck1", "Head")
 #: Fixed colours per method so every figure reads the same.
 METHOD_COLOURS = {
     "input": "#000000", "real": "#000000", "reslgan": "#d62728", "no_recon": "#ff7f0e", "no_refine": "#9467bd",
-    "identity": "#7f7f7f", "gram": "#2ca02c",
+    "identity": "#7f7f7f", "gram": "#2ca02c", "baseline": "#1f77b4", "no_keep_root": "#8c564b", "no_pose_d": "#e377c2",
+    "no_pairing": "#bcbd22", "no_feet": "#17becf", "no_smooth": "#aec7e8", "reslgan before foot fix": "#f7a6a6",
 }  # fmt: skip
 
 
@@ -37,14 +37,6 @@ def _num(value: object) -> float:
         return float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         return math.nan
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    path = Path(path)
-    FigureCanvasAgg(fig)
-    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=100)
-    return path
 
 
 def time_domain(
@@ -73,7 +65,49 @@ def time_domain(
     axes[0][0].legend(fontsize=7, ncol=min(6, len(series)), loc="lower left", bbox_to_anchor=(0.0, 1.02))
     fig.suptitle(title or "trunk joints over time", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
+
+
+#: Fig. 8 rows: (joint, what) -> y label.
+_FEET_ROWS = (("Hips", "height", "hips height (m)"), ("LeftToeBase", "height", "left toe height (m)"),
+              ("RightToeBase", "height", "right toe height (m)"), ("LeftToeBase", "speed", "left toe speed (m/s)"),
+              ("RightToeBase", "speed", "right toe speed (m/s)"))  # fmt: skip
+
+
+def feet_time_domain(
+    path: Path, fps: float, input_positions: np.ndarray, outputs: Mapping[str, np.ndarray], contacts: np.ndarray,
+    title: str = "",
+) -> Path:  # fmt: skip
+    """Fig. 8: hips height, toe heights and toe horizontal speeds (world) over time, the input's contacts shaded.
+
+    What the content promise looks like: where the input's toe is planted (grey spans) a stylised toe should
+    be low and slow too. ``outputs`` maps a name to world positions (T, 21, 3); ``contacts`` (T, 4) are the
+    input's (LeftFoot, LeftToeBase, RightFoot, RightToeBase).
+    """
+    series = {"input": np.asarray(input_positions), **{k: np.asarray(v) for k, v in outputs.items()}}
+    fig = Figure(figsize=(11, 1.9 * len(_FEET_ROWS) + 0.6))
+    axes = fig.subplots(len(_FEET_ROWS), 1, sharex=True, squeeze=False)[:, 0]
+    column = {"LeftToeBase": 1, "RightToeBase": 3}
+    for ax, (joint, what, label) in zip(axes, _FEET_ROWS, strict=True):
+        j = CANONICAL.index(joint)
+        if joint in column:
+            for a, b in contact_segments(contacts[:, column[joint]]):
+                ax.axvspan(a / fps, (b - 1) / fps, color="#cccccc", alpha=0.6, lw=0)
+        for k, (name, pos) in enumerate(series.items()):
+            t = np.arange(len(pos)) / fps
+            if what == "height":
+                y = pos[:, j, 1]
+            else:
+                y = np.linalg.norm(np.gradient(pos[:, j, [0, 2]], axis=0), axis=-1) * fps
+            ax.plot(t, y, color=_colour(name, k), lw=2.0 if name == "input" else 1.1,
+                    ls="--" if name == "input" else "-", label=name)  # fmt: skip
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[-1].set_xlabel("time (s); grey: the input's toe contacts", fontsize=8)
+    axes[0].legend(fontsize=7, ncol=min(6, len(series)), loc="lower left", bbox_to_anchor=(0.0, 1.02))
+    fig.suptitle(title or "hips and feet over time", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 def frequency_domain(
@@ -109,7 +143,7 @@ def frequency_domain(
     axes[0].legend(fontsize=7)
     fig.suptitle(title or "key-joint spectra", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def grouped_bars(
@@ -146,7 +180,7 @@ def grouped_bars(
         ax.set_axis_off()
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 _TAB20 = matplotlib.colormaps["tab20"]
@@ -156,35 +190,6 @@ _NOT_LOSSES = ("step", "epoch", "lr", "lr_g", "lr_d", "seconds", "time")
 def _is_loss_column(name: str) -> bool:
     """Loss components only: not the step counters, learning rates or timings (``*_s``)."""
     return name not in _NOT_LOSSES and not name.endswith("_s")
-
-
-def _smooth(y: np.ndarray, points: int = 200) -> np.ndarray:
-    """Running mean over ~len/points samples so curves of thousands of noisy steps stay readable."""
-    k = len(y) // points
-    if k < 2:
-        return y
-    kernel = np.ones(k) / k
-    pad = np.concatenate([np.full(k // 2, y[0]), y, np.full(k - 1 - k // 2, y[-1])])
-    return np.convolve(pad, kernel, mode="valid")
-
-
-def read_training_log(path: Path) -> dict[str, np.ndarray]:
-    """Numeric columns of a training log CSV (``step``, ``epoch``, loss components...); blanks are NaN."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
-        return {}
-    out: dict[str, np.ndarray] = {}
-    for key in rows[0]:
-        values = []
-        for r in rows:
-            try:
-                values.append(float(r[key]) if r[key] not in ("", None) else math.nan)
-            except ValueError:
-                break
-        else:
-            out[key] = np.asarray(values)
-    return out
 
 
 def training_curves(path: Path, logs: Mapping[str, Path]) -> Path:
@@ -197,12 +202,12 @@ def training_curves(path: Path, logs: Mapping[str, Path]) -> Path:
     fig = Figure(figsize=(6.5 * cols, 3.2 * rows + 0.4))
     axes = np.asarray(fig.subplots(rows, cols, squeeze=False)).reshape(-1)
     for ax, name in zip(axes, names, strict=False):
-        data = read_training_log(Path(logs[name]))
+        data = read_log(Path(logs[name]))
         x = data.get("step", np.arange(len(next(iter(data.values()), []))))
         curves = [(k, y) for k, y in data.items() if _is_loss_column(k) and not np.all(np.isnan(y))]
         for k, (key, y) in enumerate(curves):
             ok = ~np.isnan(y)
-            xs, ys = x[ok], _smooth(y[ok])
+            xs, ys = x[ok], running_mean(y[ok])
             ax.plot(xs, ys, lw=1.0, label=key, color=_TAB20(k % 20), marker="." if ok.sum() < 30 else None)
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("step", fontsize=8)
@@ -217,4 +222,4 @@ def training_curves(path: Path, logs: Mapping[str, Path]) -> Path:
         ax.set_axis_off()
     fig.suptitle("training curves", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

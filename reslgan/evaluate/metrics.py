@@ -1,7 +1,7 @@
 """Evaluation metrics: pure numpy functions on features (T, 66) / positions (T, 21, 3) and a frame rate.
 
 Content metrics compare a stylised clip with the neutral clip it came from (style transfer must keep
-the path, the speed and the timing); physical metrics (bone lengths, foot skating) look at one clip;
+the path, the speed and the timing); physical metrics (bone lengths, foot skating, jitter) look at one clip;
 style metrics compare a clip's key-joint spectra with the target style's exemplars, and two sets of
 classifier features by their Fréchet distance.
 """
@@ -14,10 +14,9 @@ import numpy as np
 from scipy import linalg
 
 from reslgan import features as feat
+from reslgan.features import N_FEATURES, N_POSE, ROOT
 from reslgan.skeleton import CANONICAL
-
-N_FEATURES = 66
-ROOT_TURN, ROOT_FORWARD, ROOT_SIDEWAYS = 63, 64, 65
+from reslgan.windows import window_starts
 
 #: Joints whose motion carries each style (the paper: shoulders and hands for tired, forearms and hands for
 #: zombie). Styles not listed use ``DEFAULT_KEY_JOINTS``. A config ``key_joints`` table overrides this one.
@@ -45,40 +44,54 @@ def _check_features(*arrays: np.ndarray) -> None:
 def local_positions(features: np.ndarray) -> np.ndarray:
     """The root-relative, facing-normalised joint positions (T, 21, 3) stored in the features."""
     features = np.asarray(features, dtype=np.float64)
-    return features[:, :63].reshape(-1, 21, 3)
+    return features[:, :N_POSE].reshape(-1, feat.N_JOINTS, 3)
 
 
-def root_trajectory_error(reference: np.ndarray, output: np.ndarray, fps: float, window_s: float = 4.0) -> float:
-    """Mean root xz distance (metres) between two clips' integrated root paths, per window then averaged.
+def trajectory_errors(
+    reference: np.ndarray, output: np.ndarray, fps: float, window_s: float = 4.0
+) -> tuple[float, float]:
+    """How far the output's root path strays from the reference's: (mean distance, end-point displacement), metres.
 
-    Each window of ``window_s`` seconds (windows every ``window_s``, plus one flush with the end; the
-    whole clip if shorter) is decoded from the same start (origin, heading 0), so the error measures
-    drift of the path within a window, not accumulated heading errors from earlier in the clip.
+    On world positions (T, 21, 3), the root being the floor projection of Hips. The clip is cut into
+    ``window_s`` windows (``reslgan.windows``; the whole clip if shorter); in each, both paths are taken
+    relative to their own position at the window's first frame, and the distance between them is averaged
+    over the window (mean distance) and read at its last frame (end-point displacement: how far off the
+    input's destination the output ends after ``window_s`` seconds). Both are means over the windows.
     """
-    reference, output = np.asarray(reference, np.float64), np.asarray(output, np.float64)
-    _check_features(reference, output)
-    n = reference.shape[0]
+    ref, out = _root_xz(reference), _root_xz(output)
+    if ref.shape != out.shape:
+        raise ValueError(f"compared clips must have the same shape, got {ref.shape} and {out.shape}")
     w = max(2, int(round(window_s * fps)))
-    if n <= w:
-        starts = np.zeros(1, dtype=np.int64)
-        w = n
-    else:
-        starts = np.arange(0, n - w + 1, w)
-        if starts[-1] != n - w:
-            starts = np.append(starts, n - w)
-    errors = []
-    for s in starts:
-        a = feat.decode(reference[s : s + w], fps)[:, 0, [0, 2]]
-        b = feat.decode(output[s : s + w], fps)[:, 0, [0, 2]]
-        errors.append(np.linalg.norm(a - b, axis=-1).mean())
-    return float(np.mean(errors))
+    starts = window_starts(len(ref), w, w, whole_if_short=True)
+    w = min(w, len(ref))
+    idx = starts[:, None] + np.arange(w)[None]
+    gap = np.linalg.norm((out[idx] - out[starts, None]) - (ref[idx] - ref[starts, None]), axis=-1)  # (n, w)
+    return float(gap.mean()), float(gap[:, -1].mean())
+
+
+def _root_xz(positions: np.ndarray) -> np.ndarray:
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 3 or p.shape[1:] != (len(CANONICAL), 3):
+        raise ValueError(f"positions must be (T, {len(CANONICAL)}, 3), got {p.shape}")
+    return p[:, feat.HIPS][:, [0, 2]]
+
+
+def jitter(positions: np.ndarray, fps: float) -> float:
+    """Mean joint acceleration (m/s^2): ``|p[t+1] - 2 p[t] + p[t-1]| * fps^2`` over joints and frames.
+
+    Real walks have 4-8 m/s^2 at 60 fps; frame-to-frame noise of 1 mm on every joint alone adds ~7.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.shape[0] < 3:
+        return 0.0
+    return float(np.linalg.norm(p[2:] - 2.0 * p[1:-1] + p[:-2], axis=-1).mean() * fps**2)
 
 
 def root_velocity_error(reference: np.ndarray, output: np.ndarray) -> dict[str, float]:
     """Mean absolute error of the root's turning (rad/s), forward and sideways (m/s) velocities."""
     reference, output = np.asarray(reference, np.float64), np.asarray(output, np.float64)
     _check_features(reference, output)
-    diff = np.abs(reference[:, ROOT_TURN:] - output[:, ROOT_TURN:]).mean(axis=0)
+    diff = np.abs(reference[:, ROOT] - output[:, ROOT]).mean(axis=0)
     return {"turning": float(diff[0]), "forward": float(diff[1]), "sideways": float(diff[2])}
 
 
@@ -94,14 +107,17 @@ def joint_velocity_error(reference: np.ndarray, output: np.ndarray, fps: float) 
 
 
 def content_errors(reference: np.ndarray, output: np.ndarray, fps: float, window_s: float = 4.0) -> dict[str, float]:
-    """All content-preservation metrics of ``output`` against its input ``reference`` as one dict."""
-    vel = root_velocity_error(reference, output)
+    """All content-preservation metrics of ``output`` against its input ``reference``, world positions (T, 21, 3)."""
+    ref_f, out_f = feat.encode(reference, fps), feat.encode(output, fps)
+    vel = root_velocity_error(ref_f, out_f)
+    traj, end = trajectory_errors(reference, output, fps, window_s)
     return {
-        "traj_err_m": root_trajectory_error(reference, output, fps, window_s),
+        "traj_err_m": traj,
+        "traj_end_err_m": end,
         "turn_vel_err": vel["turning"],
         "fwd_vel_err": vel["forward"],
         "side_vel_err": vel["sideways"],
-        "joint_vel_err": joint_velocity_error(reference, output, fps),
+        "joint_vel_err": joint_velocity_error(ref_f, out_f, fps),
     }
 
 

@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from reslgan.atomic import write_text
+from reslgan.evaluate.aggregate import HEADLINE_COLUMNS
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
 
@@ -139,34 +140,44 @@ class Report:
 
 # ------------------------------------------------------------------------------ the evaluation's summary and page
 
-#: Columns of the per-method and per-method × style tables.
+#: Columns of the per-method (× action group) and per-method × style tables.
 OVERVIEW_COLUMNS = (
-    "method", "n", "SRA", "CRA", "FMD", "spectral_dist", "gram_dist", "traj_err_m", "fwd_vel_err", "turn_vel_err",
-    "joint_vel_err", "skating_ratio", "slide_speed_mps", "raw_bone_err_max", "export_bone_err_max", "ms",
+    "method", "group", "n", "SRA", "SRA_pose", "CRA", "FMD", "spectral_dist", "gram_dist", "traj_err_m",
+    "traj_end_err_m", "fwd_vel_err", "turn_vel_err", "joint_vel_err", "jitter", "jitter_ratio", "skating_ratio",
+    "skating_before_fix", "skating_input", "raw_bone_err_max", "export_bone_err_max", "ms",
 )  # fmt: skip
 PER_STYLE_COLUMNS = (
-    "method", "style", "n", "SRA", "CRA", "FMD", "spectral_dist", "gram_dist", "traj_err_m", "joint_vel_err",
-    "skating_ratio", "raw_bone_err_mean",
+    "method", "style", "n", "SRA", "SRA_pose", "CRA", "FMD", "spectral_dist", "traj_end_err_m", "joint_vel_err",
+    "jitter", "jitter_ratio", "skating_ratio", "skating_before_fix", "raw_bone_err_mean",
 )  # fmt: skip
 TIMING_COLUMNS = ("method", "device", "runs", "ms_per_clip", "frames_per_s")
 
-LEGEND = (
-    "n: outputs measured (clips × styles). SRA: share of outputs the style classifier assigns to the target style. "
-    "CRA: share whose action the action classifier still recognises. FMD: Fréchet distance between style-classifier "
-    "features of output windows and of real train windows of the target style (FMD of the whole method: mean over "
-    "styles). spectral_dist: L1 between key-joint Fourier magnitudes of the output and of the style's exemplars (m). "
-    "gram_dist: relative Gram-matrix distance of refine-net activations to the exemplars'. Content errors are against "
-    "the neutral input (traj_err_m per 4-s window). skating_ratio: share of frames where a planted foot slides faster "
-    "than the threshold. raw bone error: decoded network output; export: after IK -> BVH -> FK. Method 'real': real "
-    "clips of the style (no input, so no content errors): the reference for skating, spectra and FMD."
-)
+LEGEND = " ".join((
+    "n: outputs measured (clips × styles). group: walk+turn (walks and turns) and run (runs) apart, all: both.",
+    "SRA: share of outputs the style classifier assigns to the target style; SRA_pose: the same by a classifier",
+    "that sees only the local pose (no root velocities), so a changed speed cannot pass for a style.",
+    "CRA: share whose action the action classifier still recognises.",
+    "FMD: Fréchet distance between style-classifier features of output windows and of real train windows of the",
+    "target style and action group (a method's FMD: mean over styles).",
+    "spectral_dist: L1 between key-joint Fourier magnitudes of the output and of the style's exemplars (m).",
+    "gram_dist: relative Gram-matrix distance of refine-net activations to the exemplars'.",
+    "Content errors are against the neutral input, on the exported motion: traj_err_m is the mean distance between",
+    "the root paths and traj_end_err_m the end-point displacement, per 4-s window.",
+    "jitter: mean joint acceleration (m/s²); jitter_ratio: output / input.",
+    "skating_ratio: share of frames where a toe within 5 cm of its floor moves faster than 0.5 m/s, on the exported",
+    "motion (after the foot fix); skating_before_fix: before it; skating_input: the input's.",
+    "raw bone error: decoded network output; export: after IK -> BVH -> FK.",
+    "Method 'real': real clips of the style (no input, so no content errors): the reference for skating, jitter,",
+    "spectra and FMD.",
+))
 
 
 @dataclass
 class EvaluationSummary:
     """Everything the summary and the report show, gathered by ``reslgan.evaluate.run``."""
 
-    rows: list[dict]  # per method × style and per method ("all") summary rows
+    rows: list[dict]  # per method × style and per method × group (style "all") summary rows
+    headline: list[dict]  # ``aggregate.headline_rows``
     accuracy: dict[str, dict]  # classifier label -> accuracy dict (n, accuracy, balanced_accuracy, per_class, ...)
     inputs: str
     styles: list[str]
@@ -222,9 +233,11 @@ def summary_markdown(summary: EvaluationSummary) -> str:
             f"{', '.join(summary.methods)}; {summary.fps:g} fps.", ""]  # fmt: skip
     if summary.notes:
         out += ["## Notes", "", *[f"- {n}" for n in summary.notes], ""]
-    out += ["## Per method (means over target styles and clips)", ""]
+    out += ["## Headline (means over target styles and clips; walks and turns apart from runs)", ""]
+    out.append(markdown_table(summary.headline, HEADLINE_COLUMNS))
+    out += ["", "## Per method and action group", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS))
-    out += ["", "## Per method × style", ""]
+    out += ["", "## Per method × style (all action groups)", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS))
     out += ["", f"## Timing ({env['device']}, {env['cpu_threads']} CPU threads, torch {env['torch']})", ""]
     out.append(markdown_table(summary.timing, TIMING_COLUMNS))
@@ -257,7 +270,11 @@ def write_report(
              f"{', '.join(summary.methods)}; {summary.fps:g} fps.")  # fmt: skip
     for n in summary.notes:
         rep.note(n)
-    rep.heading("Per method")
+    rep.heading("Headline")
+    rep.text("Means over target styles and clips, walks and turns apart from runs; skating and jitter of the output "
+             "beside its input's and real clips'.")
+    rep.table(summary.headline, HEADLINE_COLUMNS)
+    rep.heading("Per method and action group")
     rep.table([r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS)
     rep.heading("Per method × style")
     rep.table([r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS)

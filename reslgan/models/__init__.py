@@ -1,31 +1,74 @@
-"""Res-LGAN networks and their model files.
+"""Res-LGAN networks, their model files and the device they run on.
 
 A model file is ``torch.save`` of plain data only (state_dicts, lists, numbers, strings), so
 ``torch.load(path, weights_only=True)`` reads it: ``{"format", "generator"?, "refine", "meta"}``.
 ``meta`` carries everything needed to rebuild and use the networks: layer sizes, the styles in
-embedding order, the neutral style, normalisation mean/std, fps, variant, the refine window.
+embedding order, the neutral style, normalisation mean/std, fps, variant, the refine window and mode.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from reslgan.atomic import atomic_output
+from reslgan.features import ROOT
 from reslgan.models.discriminator import Discriminator, DiscriminatorConfig
 from reslgan.models.generator import Generator, GeneratorConfig, ResidualLSTMStack
-from reslgan.models.refine import RefineConfig, RefineNet, refine_windowed
+from reslgan.models.refine import REFINE_MODES, RefineConfig, RefineNet, refine_output, refine_windowed
 
 GAN_FORMAT = "reslgan-gan-v1"
 REFINE_FORMAT = "reslgan-refine-v1"
+DEVICE_ENV = "RESLGAN_DEVICE"
 
 __all__ = [
-    "Discriminator", "DiscriminatorConfig", "Generator", "GeneratorConfig", "RefineConfig", "RefineNet",
-    "ResidualLSTMStack", "TrainedModel", "TrainedRefine", "load_refine", "load_trained", "refine_windowed",
-    "save_refine", "save_trained", "GAN_FORMAT", "REFINE_FORMAT",
+    "DEVICE_ENV", "Discriminator", "DiscriminatorConfig", "Generator", "GeneratorConfig", "REFINE_MODES",
+    "RefineConfig", "RefineNet", "ResidualLSTMStack", "TrainedModel", "TrainedRefine", "load_refine", "load_trained",
+    "refine_output", "refine_windowed", "resolve_device", "save_refine", "save_torch", "save_trained", "torch_threads",
+    "GAN_FORMAT", "REFINE_FORMAT",
 ]  # fmt: skip
+
+
+def resolve_device(device: str = "auto") -> torch.device:
+    """``auto``: the ``RESLGAN_DEVICE`` env var when set (Snakemake resources), else CUDA if present, else CPU."""
+    if device == "auto":
+        device = os.environ.get(DEVICE_ENV, "").strip() or ("cuda" if torch.cuda.is_available() else "cpu")
+    dev = torch.device(device)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError(f"device {device!r} requested (argument or {DEVICE_ENV}) but CUDA is not available")
+    return dev
+
+
+@contextmanager
+def torch_threads(threads: int | None) -> Iterator[None]:
+    """Run the block with ``threads`` torch intra-op threads (None: leave the setting), then restore it.
+
+    Why: the thread count is the caller's (a Snakemake rule's ``threads``), not a global side effect of
+    loading a model. Small nets gain little from more threads, and on a busy machine OpenMP workers that
+    spin while waiting make them ~10x slower (bench/stylize.py, docs/training_config.md).
+    """
+    if threads is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(threads))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def save_torch(obj: object, path: str | Path) -> Path:
+    """``torch.save`` to a temporary name beside ``path``, then rename (no half-written model file)."""
+    with atomic_output(path) as tmp:
+        torch.save(obj, tmp)
+    return Path(path)
 
 
 def _load(path: Path, fmt: str) -> dict:
@@ -58,24 +101,8 @@ class TrainedRefine:
     config: dict = field(default_factory=dict)
     styles: list[str] = field(default_factory=list)
 
-    def normalise(self, features: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor((np.asarray(features, np.float32) - self.mean) / self.std)
-
-    @torch.no_grad()
-    def encode(self, features: np.ndarray) -> list[np.ndarray]:
-        """Hidden activations ``[(C_k, T_k), ...]`` of unnormalised features (T, 66)."""
-        return [a[0].numpy() for a in self.refine.encode(self.normalise(features)[None])]
-
-    @torch.no_grad()
-    def reconstruct(self, features: np.ndarray) -> np.ndarray:
-        """R over unnormalised features (T, 66) in overlapping windows, back in feature units."""
-        y = refine_windowed(self.refine, self.normalise(features), self.window)
-        return y.numpy().astype(np.float64) * self.std + self.mean
-
 
 def save_refine(path: Path, refine: RefineNet, meta: dict) -> None:
-    from reslgan.train.checkpoint import save_torch  # models do not depend on training at import
-
     save_torch({"format": REFINE_FORMAT, "refine": refine.state_dict(), "meta": meta}, path)
 
 
@@ -105,6 +132,8 @@ class TrainedModel:
     neutral: str = "neutral"
     refine_window: int = 120
     refine_hop: int = 60
+    refine_mode: str = "full"
+    smooth_sigma: float = 0.0
 
     def style_id(self, style: str) -> int:
         if style not in self.styles:
@@ -118,18 +147,25 @@ class TrainedModel:
         """Stylised features (T, 66) float64 of unnormalised neutral features (T, 66).
 
         G runs once over the whole clip (its LSTMs take any length); R runs on overlapping windows of
-        its training length, blended, unless the variant is ``no_refine`` (then the output is M).
+        its training length, blended, as ``refine_mode`` says (``refine_output``). With ``keep_root`` the
+        root channels are the input's own float64 values, bit for bit.
         """
         sid = self.style_id(style)
-        f = np.asarray(features)
+        f = np.asarray(features, dtype=np.float64)
         if f.ndim != 2 or f.shape[1] != self.mean.shape[0] or f.shape[0] < 2:
             raise ValueError(f"features must be (T>=2, {self.mean.shape[0]}), got {f.shape}")
         dev = next(self.generator.parameters()).device
         x = torch.as_tensor((f.astype(np.float32) - self.mean) / self.std, device=dev)
         m = self.generator(x[None], torch.tensor([sid], device=dev))[0]
-        if self.variant != "no_refine":
-            m = refine_windowed(self.refine, m, self.refine_window, self.refine_hop)
-        return m.cpu().numpy().astype(np.float64) * self.std + self.mean
+
+        def refine(z: torch.Tensor) -> torch.Tensor:
+            return refine_windowed(self.refine, z, self.refine_window, self.refine_hop)
+
+        out = refine_output(self.refine_mode, refine, m, x, self.smooth_sigma).cpu().numpy().astype(np.float64)
+        out = out * self.std + self.mean
+        if self.generator.config.keep_root:
+            out[:, ROOT] = f[:, ROOT]
+        return out
 
     def to(self, device: str | torch.device) -> TrainedModel:
         self.generator.to(device)
@@ -138,8 +174,6 @@ class TrainedModel:
 
 
 def save_trained(path: Path, generator: Generator, refine: RefineNet, meta: dict) -> None:
-    from reslgan.train.checkpoint import save_torch
-
     state = {"format": GAN_FORMAT, "generator": generator.state_dict(), "refine": refine.state_dict(), "meta": meta}
     save_torch(state, path)
 
@@ -155,8 +189,10 @@ def load_trained(path: Path) -> TrainedModel:
     refine.load_state_dict(obj["refine"])
     gen.eval()
     refine.eval()
+    # Files written before refine modes existed: no_refine output M, every other variant R(M).
+    mode = meta.get("refine_mode") or ("none" if meta["variant"] == "no_refine" else "full")
     return TrainedModel(
         gen, refine, styles, _to_numpy(meta["mean"]), _to_numpy(meta["std"]), str(meta["variant"]),
         meta.get("config", {}), float(meta["fps"]), str(meta["neutral"]), int(meta["refine_window"]),
-        int(meta["refine_hop"]),
+        int(meta["refine_hop"]), str(mode), float(meta.get("smooth_sigma_frames", 0.0)),
     )  # fmt: skip

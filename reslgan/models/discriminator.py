@@ -6,6 +6,10 @@ the score sees both pose (feature module) and dynamics (difference module: ``x[t
 Convolutions rather than LSTMs keep the WGAN-GP gradient penalty (a double backward) available on
 every backend, cuDNN included, and make a discriminator step cheap on a CPU.
 The style enters as a projection (Miyato & Koyama 2018): ``score = w . phi + embed(style) . phi``.
+
+``inputs="pose"`` shows D only the 63 local-pose values (and their changes), not the root velocities: real
+tired and old walks are slower than neutral ones, so a D that sees the speed rewards G for changing it.
+The default ``"all"`` is the paper's form.
 """
 
 from __future__ import annotations
@@ -14,6 +18,10 @@ from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
+
+from reslgan.features import N_POSE
+
+DISCRIMINATOR_INPUTS = ("all", "pose")
 
 
 @dataclass(frozen=True)
@@ -24,6 +32,18 @@ class DiscriminatorConfig:
     channels: int = 64
     kernel: int = 5
     layers: int = 2
+    inputs: str = "all"
+
+    def __post_init__(self) -> None:
+        if self.inputs not in DISCRIMINATOR_INPUTS:
+            raise ValueError(
+                f"discriminator inputs must be one of {', '.join(DISCRIMINATOR_INPUTS)}, got {self.inputs!r}"
+            )
+
+    @property
+    def n_seen(self) -> int:
+        """How many feature channels D looks at."""
+        return N_POSE if self.inputs == "pose" else self.n_features
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -54,8 +74,8 @@ class Discriminator(nn.Module):
         cfg = config or DiscriminatorConfig()
         self.config = cfg
         c = cfg.channels
-        self.feature = _TemporalEncoder(cfg.n_features, c, cfg.kernel, cfg.layers)
-        self.difference = _TemporalEncoder(cfg.n_features, c, cfg.kernel, cfg.layers)
+        self.feature = _TemporalEncoder(cfg.n_seen, c, cfg.kernel, cfg.layers)
+        self.difference = _TemporalEncoder(cfg.n_seen, c, cfg.kernel, cfg.layers)
         self.merge = nn.Sequential(nn.Linear(2 * c, c), nn.LeakyReLU(0.2))
         self.score = nn.Linear(c, 1)
         self.style_embedding = nn.Embedding(n_styles, c)
@@ -65,6 +85,7 @@ class Discriminator(nn.Module):
             raise ValueError(
                 f"discriminator input must be (B, T>=2, {self.config.n_features}), got {tuple(x.shape)}"
             )
+        x = x[..., : self.config.n_seen]
         diff = x[:, 1:] - x[:, :-1]
         phi = self.merge(torch.cat([self.feature(x), self.difference(diff)], dim=1))
         return self.score(phi).squeeze(1) + (self.style_embedding(style) * phi).sum(dim=1)

@@ -1,10 +1,14 @@
 """Res-LGAN generator: linear+LSTM encoder, residual LSTM transfer stack, linear+LSTM decoder.
 
 The generator maps normalised neutral features (B, T, 66) and a target style id to stylised
-features of the same shape. Its output is ``input + decoder(...)``: content passes straight through
+features of the same shape. Its output is ``input + change``: content passes straight through
 and the network only has to learn the change the style makes, as the paper puts it. The style
 enters as an embedding added to the transfer module's input, so one generator serves every style.
 All recurrent layers run over the whole clip, so any length T works (training windows or full clips).
+
+``keep_root`` (off in the paper's form) keeps content by construction rather than by a loss weight: the
+decoder predicts only the 63 local-pose values; the three root channels (turning, forward, sideways
+velocity) are the input's, so the path and the speed are the input's exactly.
 """
 
 from __future__ import annotations
@@ -14,16 +18,20 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
+from reslgan.features import N_POSE
+
 
 @dataclass(frozen=True)
 class GeneratorConfig:
-    """Layer sizes. ``enc_hidden`` is the first (wide) linear layer; ``hidden`` the LSTM width."""
+    """Layer sizes and the content switches. ``enc_hidden`` is the first (wide) linear layer; ``hidden`` the LSTM
+    width. The defaults of the switches are the paper's form, so model files written before them load unchanged."""
 
     n_features: int = 66
     enc_hidden: int = 128
     hidden: int = 96
     transfer_layers: int = 2
     output_init_scale: float = 0.1
+    keep_root: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -57,23 +65,46 @@ class Generator(nn.Module):
         self.config = cfg
         self.n_styles = n_styles
         f, e, h = cfg.n_features, cfg.enc_hidden, cfg.hidden
+        self.n_out = N_POSE if cfg.keep_root else f
         # Down-sampling encoder: two linear layers (66 -> e -> h) then two LSTM layers.
         self.enc_linear = nn.Sequential(nn.Linear(f, e), nn.LeakyReLU(0.2), nn.Linear(e, h), nn.LeakyReLU(0.2))
         self.enc_lstm = nn.LSTM(h, h, num_layers=2, batch_first=True)
         self.style_embedding = nn.Embedding(n_styles, h)
         self.transfer = ResidualLSTMStack(h, cfg.transfer_layers)
-        # Up-sampling decoder: an LSTM then two linear layers (h -> e -> 66).
+        # Up-sampling decoder: an LSTM then two linear layers (h -> e -> 66, or 63 with keep_root).
         self.dec_lstm = nn.LSTM(h, h, batch_first=True)
-        self.dec_linear = nn.Sequential(nn.Linear(h, e), nn.LeakyReLU(0.2), nn.Linear(e, f))
+        self.dec_linear = nn.Sequential(nn.Linear(h, e), nn.LeakyReLU(0.2), nn.Linear(e, self.n_out))
         with torch.no_grad():
             # A small last layer starts G close to the identity (M ~ I): training learns the change.
             self.dec_linear[-1].weight.mul_(cfg.output_init_scale)
             self.dec_linear[-1].bias.zero_()
-
     def forward(self, x: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
         """``x`` (B, T, 66) normalised features, ``style`` (B,) long style ids -> (B, T, 66)."""
         if x.dim() != 3 or x.shape[-1] != self.config.n_features:
             raise ValueError(f"generator input must be (B, T, {self.config.n_features}), got {tuple(x.shape)}")
         h = self.enc_lstm(self.enc_linear(x))[0]
         h = self.transfer(h + self.style_embedding(style)[:, None, :])
-        return x + self.dec_linear(self.dec_lstm(h)[0])
+        delta = self.dec_linear(self.dec_lstm(h)[0])
+        return self._add(x, delta)
+
+    def _add(self, x: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
+        if self.n_out == x.shape[-1]:
+            return x + delta
+        return torch.cat([x[..., : self.n_out] + delta, x[..., self.n_out :]], dim=-1)
+
+    def step(self, x: torch.Tensor, style: torch.Tensor, state: list | None = None) -> tuple[torch.Tensor, list]:
+        """``forward`` for the next frames of a stream: ``x`` (B, t, 66) continuing the clip whose LSTM states are
+        ``state`` (None at the start); returns the output (B, t, 66) and the states after it. Every layer is
+        causal, so stepping a clip through frame by frame gives ``forward`` of the whole clip."""
+        state = state or [None] * (2 + len(self.transfer.layers))  # encoder, transfer layers, decoder
+        new = []
+        h, s = self.enc_lstm(self.enc_linear(x), state[0])
+        new.append(s)
+        h = h + self.style_embedding(style)[:, None, :]
+        for k, lstm in enumerate(self.transfer.layers):
+            y, s = lstm(h, state[1 + k])
+            h = h + y
+            new.append(s)
+        y, s = self.dec_lstm(h, state[-1])
+        new.append(s)
+        return self._add(x, self.dec_linear(y)), new

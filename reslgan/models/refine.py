@@ -4,18 +4,23 @@ Pretrained to reconstruct real motions of every style, then frozen: during GAN t
 refinement loss ``|R(M) - M|^2`` pulls the generator's output toward what R can reproduce, i.e.
 toward the manifold of natural motion, and at inference ``R(M)`` cleans up the generated motion.
 Any length T works: the clip is padded (edge-replicated) to a multiple of the total pooling factor and
-cropped back. ``encode`` exposes the hidden activations (for Gram-matrix style baselines and distances).
+cropped back. ``upsample="linear"`` (the default preset) interpolates between the pooled frames; the
+paper-era ``"nearest"`` repeats them, which leaves a step every ``pool ** levels`` frames: jitter in R's
+output. ``encode`` exposes the hidden activations (for Gram-matrix style baselines and distances).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from reslgan.windows import window_starts
 
 
 @dataclass(frozen=True)
@@ -27,11 +32,14 @@ class RefineConfig:
     kernel: int = 5
     pool: int = 2
     dropout: float = 0.1
+    upsample: str = "nearest"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "channels", tuple(int(c) for c in self.channels))
         if not self.channels:
             raise ValueError("refine net needs at least one encoder level")
+        if self.upsample not in ("nearest", "linear"):
+            raise ValueError(f"refine upsample must be 'nearest' or 'linear', got {self.upsample!r}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -84,7 +92,7 @@ class RefineNet(nn.Module):
         h, t = self._pad(x)
         h = self._encode(self.dropout(h))[-1]
         for i, conv in enumerate(self.dec):
-            h = conv(F.interpolate(h, scale_factor=self.config.pool, mode="nearest"))
+            h = conv(F.interpolate(h, scale_factor=self.config.pool, mode=self.config.upsample))
             if i < len(self.dec) - 1:
                 h = F.relu(h)
         return h[:, :, :t].transpose(1, 2)
@@ -93,16 +101,6 @@ class RefineNet(nn.Module):
 def blend_weights(window: int) -> np.ndarray:
     """Positive tapered weights for overlap-add blending (a Hann window without its zero ends)."""
     return np.hanning(window + 2)[1:-1]
-
-
-def window_starts(n_frames: int, window: int, hop: int) -> list[int]:
-    """Starts of windows covering ``n_frames``: every ``hop``, plus one flush with the end."""
-    if n_frames <= window:
-        return [0]
-    starts = list(range(0, n_frames - window + 1, hop))
-    if starts[-1] != n_frames - window:
-        starts.append(n_frames - window)
-    return starts
 
 
 @torch.no_grad()
@@ -114,7 +112,7 @@ def refine_windowed(model: RefineNet, x: torch.Tensor, window: int, hop: int | N
     """
     hop = hop or max(1, window // 2)
     t = x.shape[0]
-    starts = window_starts(t, window, hop)
+    starts = window_starts(t, window, hop, whole_if_short=True).tolist()
     if len(starts) == 1:
         return model(x[None])[0]
     batch = torch.stack([x[s : s + window] for s in starts])
@@ -126,3 +124,50 @@ def refine_windowed(model: RefineNet, x: torch.Tensor, window: int, hop: int | N
         acc[s : s + window] += w * y
         norm[s : s + window] += w
     return acc / norm
+
+
+#: How the refine net turns G's output M into the stylised motion, given the input I:
+#: ``full`` R(M) (the paper), ``delta`` I + R(M) - R(I) (R refines only the change: where M = I the
+#: output is exactly I, so the input's detail is never replaced by R's reconstruction of it), ``none`` M.
+REFINE_MODES = ("full", "delta", "none")
+
+
+def gaussian_kernel(sigma: float) -> torch.Tensor:
+    """Normalised Gaussian taps (2r+1,), r = ceil(3 sigma), sigma in frames."""
+    radius = max(1, math.ceil(3.0 * sigma))
+    t = torch.arange(-radius, radius + 1, dtype=torch.float32)
+    k = torch.exp(-0.5 * (t / sigma) ** 2)
+    return k / k.sum()
+
+
+def smooth_time(x: torch.Tensor, sigma: float) -> torch.Tensor:
+    """(B, T, C) or (T, C) Gaussian-filtered along T (edges replicated, so a constant stays constant)."""
+    if sigma <= 0:
+        return x
+    batched = x.dim() == 3
+    h = (x if batched else x[None]).transpose(1, 2)
+    kernel = gaussian_kernel(sigma).to(x)
+    r, c = kernel.shape[0] // 2, h.shape[1]
+    out = F.conv1d(F.pad(h, (r, r), mode="replicate"), kernel[None, None].expand(c, 1, -1), groups=c).transpose(1, 2)
+    return out if batched else out[0]
+
+
+def refine_output(
+    mode: str, refine, motion: torch.Tensor, neutral: torch.Tensor, smooth_sigma: float = 0.0
+) -> torch.Tensor:
+    """The stylised motion of G's ``motion`` for input ``neutral`` under refine ``mode`` (``refine``: a callable R).
+
+    In ``delta`` and ``none`` modes the change from the input is low-passed (``smooth_sigma`` frames, 0: off)
+    last, so the output differs from the input only by slow motion. A style is a change of posture and
+    swing below ~5 Hz; frame-to-frame noise of 1 mm in the change alone adds ~7 m/s^2 of joint acceleration
+    at 60 fps, as much as a whole walk has, and R's convolutions can add such noise to the change.
+    """
+    if mode == "full":
+        return refine(motion)
+    if mode == "delta":
+        change = refine(motion) - refine(neutral)
+    elif mode == "none":
+        change = motion - neutral
+    else:
+        raise ValueError(f"unknown refine mode {mode!r}; choose one of {', '.join(REFINE_MODES)}")
+    return neutral + smooth_time(change, smooth_sigma)

@@ -1,4 +1,4 @@
-"""Run state on disk: resumable checkpoints, the per-step CSV log and the training-curve plot.
+"""Run state on disk: resumable checkpoints and the per-step CSV log.
 
 A checkpoint holds only tensors and plain data (state_dicts, RNG states as tensors) so
 ``torch.load(path, weights_only=True)`` reads it, plus a JSON sidecar (config, seed, step, ...) for
@@ -22,19 +22,13 @@ import numpy as np
 import torch
 
 from reslgan.atomic import atomic_output, write_text
+from reslgan.models import save_torch
 
 
 def checkpoint_dir(out_path: str | Path) -> Path:
     """``results/x/model.pt`` -> ``results/x/model.ckpt/``."""
     out_path = Path(out_path)
     return out_path.parent / (out_path.stem + ".ckpt")
-
-
-def save_torch(obj: object, path: str | Path) -> Path:
-    """``torch.save`` to a temporary name beside ``path``, then rename."""
-    with atomic_output(path) as tmp:
-        torch.save(obj, tmp)
-    return Path(path)
 
 
 def rng_state() -> dict:
@@ -169,45 +163,3 @@ def _fmt(value: object) -> object:
     if isinstance(value, float):
         return "nan" if math.isnan(value) else f"{value:.8g}"
     return value
-
-
-def read_log(path: Path) -> dict[str, np.ndarray]:
-    """A CSV log as float columns (empty cells -> NaN)."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
-        return {}
-    return {k: np.array([float(r[k]) if r[k] not in ("", None) else np.nan for r in rows]) for k in rows[0]}
-
-
-def plot_curves(log_path: Path, png_path: Path, columns: Sequence[str], title: str) -> Path:
-    """One panel per loss component against step (raw and a moving average), written atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    data = read_log(log_path)
-    columns = [c for c in columns if c in data and np.isfinite(data[c]).any()]
-    n = max(1, len(columns))
-    ncols = min(3, n)
-    nrows = math.ceil(n / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 2.8 * nrows), squeeze=False)
-    for ax, col in zip(axes.flat[: len(columns)], columns, strict=True):
-        step, y = data["step"], data[col]
-        ok = np.isfinite(y)
-        ax.plot(step[ok], y[ok], lw=0.5, alpha=0.4, color="tab:blue")
-        k = max(1, int(ok.sum()) // 50)
-        if k > 1:
-            ax.plot(step[ok][k - 1 :], np.convolve(y[ok], np.ones(k) / k, mode="valid"), lw=1.2, color="tab:blue")
-        ax.set_title(col, fontsize=9)
-        ax.set_xlabel("step", fontsize=8)
-        ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[len(columns) :]:
-        ax.axis("off")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    with atomic_output(png_path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
-    return Path(png_path)

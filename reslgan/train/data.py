@@ -2,9 +2,9 @@
 
 All train windows are loaded once, normalised, and kept as one tensor on the training device (a
 few thousand 120x66 windows are tens of MB), so a batch is one ``index_select`` and data waiting is
-negligible. The batch order of a step depends only on the seed, the epoch and the step within it,
-never on RNG state carried between steps: a resumed run sees exactly the batches the
-uninterrupted one would have.
+negligible; their foot contacts come along for the reconstruction loss's foot terms. The batch order
+of a step depends only on the seed, the epoch and the step within it, never on RNG state carried
+between steps: a resumed run sees exactly the batches the uninterrupted one would have.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from reslgan.features import ROOT
 from reslgan.shards import load_stats, load_windows
 
 #: Independent random streams of one run (mixed into the seed so they never coincide).
@@ -29,6 +30,7 @@ class WindowSet:
     styles: np.ndarray  # (N,) str
     mean: np.ndarray  # (66,) float32
     std: np.ndarray  # (66,) float32
+    contacts: torch.Tensor | None = None  # (N, W, 4) float32 0/1 foot contacts, on the training device
 
     @property
     def n(self) -> int:
@@ -42,12 +44,14 @@ class WindowSet:
 def load_window_set(index_path: Path, stats_path: Path, split: str, device: torch.device) -> WindowSet:
     """Windows of ``split`` normalised with the stats file's mean/std."""
     windows, columns = load_windows(Path(index_path), split=split)
+    contacts, _ = load_windows(Path(index_path), split=split, dataset="contacts")
     mean, std = load_stats(Path(stats_path))
     if windows.shape[0] and windows.shape[-1] != mean.shape[0]:
         raise ValueError(f"{index_path}: windows have {windows.shape[-1]} features, {stats_path} has {mean.shape[0]}")
     norm = (windows - mean) / std if windows.shape[0] else windows
     styles = np.asarray(columns.get("style", np.zeros(0)), dtype=str)
-    return WindowSet(torch.from_numpy(np.ascontiguousarray(norm, np.float32)).to(device), styles, mean, std)
+    return WindowSet(torch.from_numpy(np.ascontiguousarray(norm, np.float32)).to(device), styles, mean, std,
+                     torch.from_numpy(np.ascontiguousarray(contacts, np.float32)).to(device))  # fmt: skip
 
 
 def epoch_permutation(seed: int, epoch: int, n: int, stream: int) -> np.ndarray:
@@ -81,18 +85,47 @@ class GanBatch:
     neutral: torch.Tensor  # (B, W, 66) input I
     style: torch.Tensor  # (B,) long target style ids
     real: list[torch.Tensor]  # d_steps x (B, W, 66): real windows of the matching styles, one set per D update
+    contacts: torch.Tensor | None = None  # (B, W, 4) foot contacts of the inputs
+
+
+#: How real windows are drawn for D: ``random`` (any window of the style, the paper) or ``speed`` (among the
+#: ``pairing_k`` windows of the style whose root motion is closest to the input's, see ``root_descriptors``).
+PAIRINGS = ("random", "speed")
+
+
+def root_descriptors(data: WindowSet) -> np.ndarray:
+    """Per window (N, 3): mean forward speed (m/s), mean |sideways| speed (m/s), mean |turning rate| (rad/s).
+
+    What a neutral input's root does, so the real windows it is paired with move the same way: a D that
+    compares a 1.1 m/s neutral walk's stylisation with 0.75 m/s old walks rewards G for slowing the legs
+    down, which with the root kept is foot skating.
+    """
+    root = data.windows[..., ROOT].cpu().numpy() * data.std[ROOT] + data.mean[ROOT]
+    return np.stack([root[..., 1].mean(1), np.abs(root[..., 2]).mean(1), np.abs(root[..., 0]).mean(1)], axis=1)
+
+
+def nearest_in_pool(queries: np.ndarray, pool: np.ndarray, k: int) -> np.ndarray:
+    """(Q, min(k, P)) indices into ``pool`` of each query's nearest rows (descriptors scaled by the pool's spread)."""
+    scale = np.maximum(pool.std(axis=0), 1e-3)
+    d = (((queries[:, None, :] - pool[None, :, :]) / scale) ** 2).sum(-1)
+    k = min(int(k), len(pool))
+    return np.argsort(d, axis=1, kind="stable")[:, :k]
 
 
 class GanBatches:
     """Neutral inputs in epoch order, a random target style for each, and real windows of that style.
 
     One epoch is one pass over the neutral train windows. Target styles are drawn uniformly per
-    sample (not by window count) so rare styles get as many updates as common ones.
+    sample (not by window count) so rare styles get as many updates as common ones. Real windows are
+    drawn as ``pairing`` says (``PAIRINGS``).
     """
 
     def __init__(
-        self, data: WindowSet, neutral: str, target_styles: list[str], batch_size: int, d_steps: int, seed: int
-    ) -> None:
+        self, data: WindowSet, neutral: str, target_styles: list[str], batch_size: int, d_steps: int, seed: int,
+        pairing: str = "random", pairing_k: int = 16,
+    ) -> None:  # fmt: skip
+        if pairing not in PAIRINGS:
+            raise ValueError(f"gan.pairing must be one of {', '.join(PAIRINGS)}, got {pairing!r}")
         self.data, self.seed, self.d_steps = data, seed, d_steps
         self.neutral_idx = np.flatnonzero(data.styles == neutral)
         if len(self.neutral_idx) == 0:
@@ -101,9 +134,19 @@ class GanBatches:
         self.batch_size = min(batch_size, len(self.neutral_idx))
         self.steps_per_epoch = int(np.ceil(len(self.neutral_idx) / self.batch_size))
         self._epoch, self._perm = -1, np.zeros(0, np.int64)
+        # candidates[s][n]: the pool windows of style s that input window n may be paired with.
+        self.candidates: list[np.ndarray] | None = None
+        if pairing == "speed":
+            desc = root_descriptors(data)
+            row_of = np.full(data.n, -1)
+            row_of[self.neutral_idx] = np.arange(len(self.neutral_idx))
+            self._row_of = row_of
+            self.candidates = [pool[nearest_in_pool(desc[self.neutral_idx], desc[pool], pairing_k)]
+                               for pool in self.pools]  # fmt: skip
 
-    def _take(self, idx: np.ndarray) -> torch.Tensor:
-        return self.data.windows[torch.from_numpy(idx).to(self.data.windows.device)]
+    def _take(self, idx: np.ndarray, tensor: torch.Tensor | None = None) -> torch.Tensor:
+        tensor = self.data.windows if tensor is None else tensor
+        return tensor[torch.from_numpy(idx).to(tensor.device)]
 
     def batch(self, step: int) -> GanBatch:
         epoch, k = divmod(step, self.steps_per_epoch)
@@ -115,10 +158,15 @@ class GanBatches:
         style = rng.integers(len(self.pools), size=len(idx))
         real = []
         for _ in range(self.d_steps):
-            picks = np.array([self.pools[s][rng.integers(len(self.pools[s]))] for s in style], dtype=np.int64)
-            real.append(self._take(picks))
+            if self.candidates is None:
+                picks = [self.pools[s][rng.integers(len(self.pools[s]))] for s in style]
+            else:
+                picks = [self.candidates[s][self._row_of[i]][rng.integers(self.candidates[s].shape[1])]
+                         for s, i in zip(style, idx, strict=True)]  # fmt: skip
+            real.append(self._take(np.array(picks, dtype=np.int64)))
         style_t = torch.from_numpy(style.astype(np.int64)).to(self.data.windows.device)
-        return GanBatch(epoch, self._take(idx), style_t, real)
+        contacts = None if self.data.contacts is None else self._take(idx, self.data.contacts)
+        return GanBatch(epoch, self._take(idx), style_t, real, contacts)
 
 
 def target_styles(styles: np.ndarray, neutral: str, min_windows: int) -> tuple[list[str], dict[str, int]]:

@@ -1,35 +1,49 @@
 """Adversarial training of the generator G against the discriminator D, with R frozen.
 
 Per step: G stylises a batch of neutral windows toward a random target style each; D takes
-``d_steps`` updates on real windows of those styles versus G's (detached) outputs; then G takes one
-update on adversarial + refinement + reconstruction losses (weights in config; the ``no_recon`` and
-``no_refine`` variants zero theirs, and their terms are still computed without gradient and logged so
-runs compare). RMSprop for both; G's learning rate is constant for ``decay_start_epoch`` epochs then
-decays by ``lr_gamma`` per epoch. One epoch is one pass over the neutral train windows.
+``d_steps`` updates on real windows of those styles (drawn as ``gan.pairing`` says) versus G's
+(detached) output; then G takes one update on adversarial + refinement + reconstruction losses
+(weights in config; a variant, ``reslgan/presets/variants.yaml``, overrides some of them, and a term
+with weight 0 is still computed without gradient and logged so runs compare). RMSprop for both; G's
+learning rate is constant for ``decay_start_epoch`` epochs then decays by ``lr_gamma`` per epoch. One
+epoch is one pass over the neutral train windows.
+
+What D judges and the losses act on (``gan.adversarial_on``): ``raw`` is G's output M (the paper);
+``output`` is the motion a user gets, ``refine_output(stylize.refine_mode, R, M, I, sigma)`` with the root
+channels the input's when ``generator.keep_root``: a style that R would smooth away, or that only shows in
+M, does not count.
 """
 
 from __future__ import annotations
 
-import hashlib
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch.optim.lr_scheduler import LRScheduler
-from tqdm import tqdm
 
 from reslgan import losses
-from reslgan.models import Discriminator, DiscriminatorConfig, Generator, GeneratorConfig, load_refine, save_trained
-from reslgan.train import VARIANTS, TrainingDivergedError, resolve_config, resolve_device, total_steps
+from reslgan.features import N_POSE
+from reslgan.models import (
+    Discriminator,
+    DiscriminatorConfig,
+    Generator,
+    GeneratorConfig,
+    load_refine,
+    refine_output,
+    resolve_device,
+    save_trained,
+    torch_threads,
+)
 from reslgan.train import checkpoint as ck
+from reslgan.train import resolve_config, total_steps
 from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles
-from reslgan.train.refine import resume_or_clear, seed_everything, stats_fingerprint
+from reslgan.train.loop import Run, check_finite, file_hash, publish, run_loop, seed_everything, stats_fingerprint
 
 LOG_FIELDS = (
-    "step", "epoch", "d_loss", "d_adv", "gp", "w_dist", "g_loss", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS,
-    "lr_g", "lr_d", "seconds", "data_wait_s",
+    "epoch", "d_loss", "d_adv", "gp", "w_dist", "g_loss", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS, "lr_g",
+    "lr_d",
 )  # fmt: skip
 CURVE_COLUMNS = ("d_loss", "w_dist", "gp", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS)
 
@@ -47,46 +61,25 @@ class DelayedExponentialLR(LRScheduler):
         return [base * self.gamma**k for base in self.base_lrs]
 
 
-def variant_weights(weights: dict, variant: str) -> dict[str, float]:
-    """Loss weights of a variant: ``no_recon`` zeroes every reconstruction term, ``no_refine`` the refinement."""
-    if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; choose one of {', '.join(VARIANTS)}")
-    w = {k: float(v) for k, v in weights.items()}
-    if variant == "no_recon":
-        w.update(dict.fromkeys(losses.RECONSTRUCTION_TERMS, 0.0))
-    elif variant == "no_refine":
-        w["refine"] = 0.0
-    return w
-
-
-def _file_hash(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-
-
-def _check_finite(step: int, epoch: int, what: str, total: torch.Tensor, parts: dict, ckpt_dir: Path | None) -> None:
-    if torch.isfinite(total):
-        return
-    bad = ", ".join(f"{k}={v.item()}" for k, v in parts.items() if not torch.isfinite(v))
-    last = ck.list_checkpoints(ckpt_dir) if ckpt_dir is not None else []
-    raise TrainingDivergedError(
-        f"GAN training: {what} loss is {total.item()} at step {step} (epoch {epoch})"
-        f"{f' [{bad}]' if bad else ''}; stopped. Last good checkpoint: {last[-1] if last else 'none'}"
-    )
-
-
 class GanTrainer:
-    """G, D, their optimisers and G's schedule, and one training step (shared with bench/train_step.py)."""
+    """G, D, their optimisers and G's schedule, and one training step (shared with bench/train_step.py).
+
+    ``cfg`` is a resolved training config (``resolve_config(cfg, variant)``).
+    """
 
     def __init__(self, cfg: dict, n_styles: int, refine: torch.nn.Module, mean: np.ndarray, std: np.ndarray,
-                 variant: str, device: torch.device) -> None:  # fmt: skip
+                 device: torch.device) -> None:  # fmt: skip
         gc = cfg["gan"]
-        self.weights = variant_weights(gc["weights"], variant)
+        self.weights = {k: float(v) for k, v in gc["weights"].items()}
         self.kind = gc["adversarial"]
         self.device = device
         self.gen_config = GeneratorConfig(**cfg["generator"])
         self.gen = Generator(n_styles, self.gen_config).to(device)
         self.disc = Discriminator(n_styles, DiscriminatorConfig(**cfg["discriminator"])).to(device)
         self.refine = refine.to(device).eval().requires_grad_(False)
+        self.refine_mode = str(cfg["stylize"]["refine_mode"])
+        self.smooth_sigma = float(cfg["stylize"]["smooth_sigma_frames"])
+        self.on_output = gc["adversarial_on"] == "output"
         self.recon = losses.ReconstructionLoss(mean, std, float(cfg["fps"])).to(device)
         alpha = float(gc["rmsprop_alpha"])
         self.opt_g = torch.optim.RMSprop(self.gen.parameters(), lr=float(gc["lr_g"]), alpha=alpha)
@@ -109,13 +102,22 @@ class GanTrainer:
         self.opt_d.load_state_dict(state["opt_d"])
         self.sched_g.load_state_dict(state["sched_g"])
 
-    def step(self, b: GanBatch, step: int, ckpt_dir: Path | None = None) -> dict[str, float]:
+    def output(self, motion: torch.Tensor, neutral: torch.Tensor) -> torch.Tensor:
+        """The motion a user gets from G's ``motion`` (see the module docstring)."""
+        out = refine_output(self.refine_mode, self.refine, motion, neutral, self.smooth_sigma)
+        if self.gen_config.keep_root and out is not motion:
+            out = torch.cat([out[..., :N_POSE], neutral[..., N_POSE:]], dim=-1)
+        return out
+
+    def step(self, b: GanBatch) -> dict[str, float]:
         """``d_steps`` D updates then one G update on batch ``b``; returns the logged values."""
         while self.sched_g.last_epoch < b.epoch:
             self.sched_g.step()
         gen, disc, kind = self.gen, self.disc, self.kind
         motion = gen(b.neutral, b.style)
-        fake = motion.detach()
+        out = self.output(motion, b.neutral)
+        judged = out if self.on_output else motion
+        fake = judged.detach()
 
         disc.requires_grad_(True)
         for real in b.real:
@@ -127,25 +129,27 @@ class GanTrainer:
             else:
                 gp = torch.zeros((), device=self.device)
                 d_loss = d_adv
-            _check_finite(step, b.epoch, "discriminator", d_loss, {"d_adv": d_adv, "gp": gp}, ckpt_dir)
+            check_finite("discriminator", d_loss, {"d_adv": d_adv, "gp": gp})
             self.opt_d.zero_grad(set_to_none=True)
             d_loss.backward()
             self.opt_d.step()
         disc.requires_grad_(False)
 
-        terms = {"adversarial": losses.g_adversarial(disc(motion, b.style), kind)}
+        terms = {"adversarial": losses.g_adversarial(disc(judged, b.style), kind)}
+        # Refinement: how far M is from the motion R makes of it (|R(M) - M|^2 in the paper's full mode).
+        refined = self.refine(motion) if self.refine_mode == "none" else out
         if self.weights["refine"] != 0.0:
-            terms["refine"] = losses.refinement_loss(self.refine(motion), motion)
+            terms["refine"] = losses.refinement_loss(refined, motion)
         else:
             with torch.no_grad():
-                terms["refine"] = losses.refinement_loss(self.refine(fake), fake)
+                terms["refine"] = losses.refinement_loss(refined, motion)
         if self.recon_on:
-            terms.update(self.recon(motion, b.neutral))
+            terms.update(self.recon(judged, b.neutral, b.contacts))
         else:
             with torch.no_grad():
-                terms.update(self.recon(fake, b.neutral))
+                terms.update(self.recon(fake, b.neutral, b.contacts))
         g_loss = losses.weighted_sum(terms, self.weights)
-        _check_finite(step, b.epoch, "generator", g_loss, terms, ckpt_dir)
+        check_finite("generator", g_loss, terms)
         self.opt_g.zero_grad(set_to_none=True)
         g_loss.backward()
         self.opt_g.step()
@@ -159,15 +163,20 @@ def train_gan(
     index_path: Path, stats_path: Path, refine_path: Path, out_path: Path, log_path: Path, curve_path: Path,
     cfg: dict, variant: str, seed: int, device: str = "auto", threads: int | None = None,
 ) -> Path:  # fmt: skip
-    """Train G (and D) for ``variant``; write the GAN model file, CSV log and curve. Returns ``out_path``."""
-    cfg = resolve_config(cfg)
-    gc = cfg["gan"]
-    variant_weights(gc["weights"], variant)  # an unknown variant fails before any data is read
-    kind = gc["adversarial"]
-    dev = resolve_device(device, threads)
-    out_path = Path(out_path)
-    seed_everything(seed)
+    """Train G (and D) for ``variant``; write the GAN model file, CSV log and curve. Returns ``out_path``.
 
+    ``threads``: torch CPU threads for the run (the Snakemake rule's ``threads``; None keeps torch's setting).
+    """
+    resolved = resolve_config(cfg, variant)  # an unknown variant or key fails before any data is read
+    with torch_threads(threads):
+        return _train(Path(index_path), Path(stats_path), Path(refine_path), Path(out_path), Path(log_path),
+                      Path(curve_path), resolved, variant, seed, resolve_device(device))  # fmt: skip
+
+
+def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path, log_path: Path, curve_path: Path,
+           cfg: dict, variant: str, seed: int, dev: torch.device) -> Path:  # fmt: skip
+    gc = cfg["gan"]
+    seed_everything(seed)
     train = load_window_set(index_path, stats_path, "train", dev)
     trained_refine = load_refine(refine_path)
     if not (np.allclose(trained_refine.mean, train.mean) and np.allclose(trained_refine.std, train.std)):
@@ -178,57 +187,31 @@ def train_gan(
     if not targets:
         raise ValueError(f"{index_path}: no target style has >= {gc['min_windows_per_style']} train windows "
                          f"besides {neutral!r} (train windows per style: {counts})")  # fmt: skip
-    batches = GanBatches(train, neutral, targets, int(gc["batch_size"]), int(gc["d_steps"]), seed)
+    batches = GanBatches(train, neutral, targets, int(gc["batch_size"]), int(gc["d_steps"]), seed,
+                         pairing=str(gc["pairing"]), pairing_k=int(gc["pairing_k"]))  # fmt: skip
     n_steps = total_steps(gc, batches.steps_per_epoch)
+    trainer = GanTrainer(cfg, len(targets), trained_refine.refine, train.mean, train.std, dev)
 
-    trainer = GanTrainer(cfg, len(targets), trained_refine.refine, train.mean, train.std, variant, dev)
+    def step(k: int) -> dict:
+        t0 = time.perf_counter()
+        b = batches.batch(k)
+        wait = time.perf_counter() - t0
+        return {"epoch": b.epoch, **trainer.step(b), "data_wait_s": wait}
 
-    ckpt_dir = ck.checkpoint_dir(out_path)
-    identity = {"kind": "gan", "config": cfg, "seed": seed, "variant": variant, "refine": _file_hash(refine_path),
+    identity = {"kind": "gan", "config": cfg, "seed": seed, "variant": variant, "refine": file_hash(refine_path),
                 "data": stats_fingerprint(train.mean, train.std, train.n, train.window)}  # fmt: skip
-    start = 0
-    found = resume_or_clear(ckpt_dir, identity)
-    if found is not None:
-        state, _ = found
-        trainer.load_state_dict(state)
-        ck.set_rng_state(state["rng"])
-        start = int(state["step"])
-    tqdm.write(f"[reslgan] GAN training ({variant}, {kind}) on {dev} ({torch.get_num_threads()} CPU threads): "
-               f"{len(batches.neutral_idx)} neutral windows, "
-               f"targets {targets}, {n_steps} steps, {batches.steps_per_epoch}/epoch"
-               f"{f', resuming at step {start}' if start else ''}", file=sys.stderr)  # fmt: skip
-    sidecar = {**identity, "styles": targets, "neutral": neutral, "style_counts": counts,
-               "stats_path": str(stats_path), "mean": train.mean, "std": train.std, "device": str(dev)}  # fmt: skip
-
-    log = ck.CsvLog(ckpt_dir / "log.csv", LOG_FIELDS)
-    ckpt_dir.mkdir(parents=True, exist_ok=True)
-    log.start(start)
-    bar = tqdm(total=n_steps, initial=start, desc=f"gan[{variant}]", dynamic_ncols=True, mininterval=1.0,
-               file=sys.stderr)  # fmt: skip
-    every, keep = int(gc["checkpoint_every"]), int(gc["keep_checkpoints"])
-    try:
-        for step in range(start, n_steps):
-            done = step + 1
-            t0 = time.perf_counter()
-            b = batches.batch(step)
-            t1 = time.perf_counter()
-            values = trainer.step(b, done, ckpt_dir)
-            if dev.type == "cuda":
-                torch.cuda.synchronize()
-            row = {"step": done, "epoch": b.epoch, **values, "seconds": time.perf_counter() - t0,
-                   "data_wait_s": t1 - t0}  # fmt: skip
-            log.write(row)
-            bar.update(1)
-            if done % 10 == 0:
-                bar.set_postfix(d=f"{row['d_loss']:.3f}", g=f"{row['g_adv']:.3f}", ref=f"{row['refine']:.3f}",
-                                bone=f"{row['bone_length']:.2e}")  # fmt: skip
-            if done % every == 0 or done == n_steps:
-                log.flush()
-                state = {**trainer.state_dict(), "rng": ck.rng_state()}
-                ck.save_checkpoint(ckpt_dir, done, state, sidecar, keep)
-    finally:
-        bar.close()
-        log.close()
+    run = Run(
+        name=f"gan[{variant}]", out_path=out_path, n_steps=n_steps, steps_per_epoch=batches.steps_per_epoch,
+        step=step, state=trainer.state_dict, load_state=trainer.load_state_dict, identity=identity,
+        sidecar={**identity, "styles": targets, "neutral": neutral, "style_counts": counts,
+                 "stats_path": str(stats_path), "mean": train.mean, "std": train.std, "device": str(dev)},
+        log_fields=LOG_FIELDS, checkpoint_every=int(gc["checkpoint_every"]),
+        keep_checkpoints=int(gc["keep_checkpoints"]),
+        describe=f"{gc['adversarial']} on {dev}, {len(batches.neutral_idx)} neutral windows, targets {targets}, "
+                 f"{batches.steps_per_epoch} steps/epoch",
+        postfix=("d_loss", "g_adv", "refine", "foot_contact"), cuda=dev.type == "cuda",
+    )  # fmt: skip
+    run_loop(run)
 
     stz = cfg["stylize"]
     window = int(stz["refine_window"] or trained_refine.window)
@@ -236,11 +219,11 @@ def train_gan(
         "styles": targets, "neutral": neutral, "mean": train.mean.tolist(), "std": train.std.tolist(),
         "generator_config": trainer.gen_config.to_dict(), "refine_config": trainer.refine.config.to_dict(),
         "discriminator_config": trainer.disc.config.to_dict(), "variant": variant, "fps": float(cfg["fps"]),
-        "refine_window": window, "refine_hop": int(stz["refine_hop"] or max(1, window // 2)), "config": cfg,
-        "seed": seed, "steps": n_steps, "device": str(dev), "stats_path": str(stats_path),
-        "refine_path": str(refine_path), "style_counts": counts,
+        "refine_window": window, "refine_hop": int(stz["refine_hop"] or max(1, window // 2)),
+        "refine_mode": trainer.refine_mode, "smooth_sigma_frames": trainer.smooth_sigma, "config": cfg, "seed": seed,
+        "steps": n_steps, "device": str(dev),
+        "stats_path": str(stats_path), "refine_path": str(refine_path), "style_counts": counts,
     }  # fmt: skip
     save_trained(out_path, trainer.gen.cpu().eval(), trainer.refine.cpu(), ck.json_roundtrip(meta))
-    log.publish(Path(log_path))
-    ck.plot_curves(Path(log_path), Path(curve_path), CURVE_COLUMNS, f"Res-LGAN {variant} ({kind}, {dev})")
+    publish(run, log_path, curve_path, CURVE_COLUMNS, f"Res-LGAN {variant} ({gc['adversarial']}, {dev})")
     return out_path

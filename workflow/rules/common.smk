@@ -18,10 +18,12 @@ def results_path(name):
 N_BATCHES = int(config["data_jobs"])
 BATCHES = [f"{k:02d}" for k in range(N_BATCHES)]
 VARIANTS = list(config["variants"])
+SEEDS = [int(s) for s in config["seeds"]]
 
 
 wildcard_constraints:
     batch=r"\d+",
+    seed=r"\d+",
     variant="|".join(VARIANTS),
 
 

@@ -3,7 +3,7 @@
 if config["source"] == "cmu":
 
     rule download:
-        """Download the configured CMU trials (resumable, checksummed, locked) and write the catalogue."""
+        """Download the configured CMU trials (checksummed, retrying, locked) and write the catalogue."""
         output:
             catalog=data_path("catalog.tsv"),
             rejects=data_path("catalog_rejects.tsv"),
@@ -12,6 +12,7 @@ if config["source"] == "cmu":
             cfg=config["download"],
             raw_dir=lambda wildcards, output: os.path.dirname(output.lock),
             on_bad_input=config["on_bad_input"],
+            styles=config["styles"],
         log:
             data_path("logs/download.log"),
         benchmark:
@@ -50,6 +51,7 @@ else:
             cfg=config["synthetic"],
             raw_dir=lambda wildcards, output: os.path.dirname(output.labels),
             seed=config["seed"],
+            styles=config["styles"],
         log:
             data_path("logs/synthesize.log"),
         benchmark:

@@ -1,4 +1,5 @@
-# Training stages: refine-net pretraining, then one GAN per variant (full and the ablations).
+# Training stages: refine-net pretraining, then one GAN per variant (full and the ablations). The same rules run
+# once more per training seed for the headline table (results/seeds/{seed}/models/; the data split keeps `seed`).
 
 
 rule pretrain_refine:
@@ -44,3 +45,34 @@ rule train_gan:
         results_path("benchmarks/train_gan_{variant}.tsv")
     script:
         "../scripts/train_gan.py"
+
+
+use rule pretrain_refine as pretrain_refine_seed with:
+    output:
+        model=results_path("seeds/{seed}/models/refine.pt"),
+        log_csv=results_path("seeds/{seed}/models/refine.log.csv"),
+        curve=results_path("seeds/{seed}/models/refine_curve.png"),
+    params:
+        cfg={**config["train"], "fps": config["fps"]},
+        seed=lambda wildcards: int(wildcards.seed),
+    log:
+        results_path("seeds/{seed}/logs/pretrain_refine.log"),
+    benchmark:
+        results_path("seeds/{seed}/benchmarks/pretrain_refine.tsv")
+
+
+use rule train_gan as train_gan_seed with:
+    input:
+        shards=data_path("shards"),
+        refine=results_path("seeds/{seed}/models/refine.pt"),
+    output:
+        model=results_path("seeds/{seed}/models/gan_{variant}.pt"),
+        log_csv=results_path("seeds/{seed}/models/gan_{variant}.log.csv"),
+        curve=results_path("seeds/{seed}/models/gan_{variant}_curve.png"),
+    params:
+        cfg={**config["train"], "fps": config["fps"]},
+        seed=lambda wildcards: int(wildcards.seed),
+    log:
+        results_path("seeds/{seed}/logs/train_gan_{variant}.log"),
+    benchmark:
+        results_path("seeds/{seed}/benchmarks/train_gan_{variant}.tsv")

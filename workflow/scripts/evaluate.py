@@ -10,5 +10,5 @@ with log_to(snakemake.log[0]):  # noqa: F821
         shards / "index.parquet", shards / "stats.npz", list(snakemake.input.stores),  # noqa: F821
         dict(zip(snakemake.params.variants, snakemake.input.models, strict=True)),  # noqa: F821
         snakemake.input.refine, snakemake.output[0], snakemake.params.cfg,  # noqa: F821
-        seed=snakemake.params.seed, full_config=snakemake.params.config,  # noqa: F821
+        seed=snakemake.params.seed, full_config=snakemake.params.config, threads=snakemake.threads,  # noqa: F821
     )

@@ -1,0 +1,173 @@
+"""From metric rows to tables: ``metrics.parquet``, the per method x style x action-group means, seeds.
+
+A summary row is the mean of a metric over its rows (NaN-free), plus the classifier accuracies (SRA by
+the style judge and the pose-only judge, CRA by the action judge) and FMD. Groups: ``walk+turn`` and
+``run`` apart (``select.action_group``), and ``all``. Over several training seeds, ``seed_table`` gives
+each headline number's mean and a 95 % t-interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from scipy import stats
+
+from reslgan.atomic import atomic_output
+from reslgan.evaluate.measure import ROW_COLUMNS, TEXT_COLUMNS
+
+_NOT_MEANS = (*TEXT_COLUMNS, "frames", "style_correct", "style_pose_correct", "action_correct")
+MEAN_COLUMNS = tuple(c for c in ROW_COLUMNS if c not in _NOT_MEANS)
+SUMMARY_COLUMNS = ("method", "style", "group", "n", "SRA", "SRA_pose", "CRA", "FMD", *MEAN_COLUMNS)
+GROUPS = ("walk+turn", "run", "all")
+#: The numbers the headline table shows per method and group.
+HEADLINE = ("SRA", "SRA_pose", "CRA", "FMD", "traj_end_err_m", "skating_ratio", "skating_input", "jitter",
+            "jitter_input", "jitter_ratio")  # fmt: skip
+
+
+def finite(values: Sequence[float]) -> np.ndarray:
+    arr = np.asarray([math.nan if v is None else v for v in values], dtype=np.float64)
+    return arr[np.isfinite(arr)]
+
+
+def mean(values: Sequence[float]) -> float:
+    arr = finite(values)
+    return float(arr.mean()) if arr.size else math.nan
+
+
+def largest(values: Sequence[float]) -> float:
+    arr = finite(values)
+    return float(arr.max()) if arr.size else math.nan
+
+
+def write_metrics(rows: Sequence[Mapping], path: Path) -> None:
+    """metrics.parquet atomically: text columns as strings, ``frames`` int64, everything else float64."""
+    arrays = {}
+    for c in ROW_COLUMNS:
+        values = [r.get(c) for r in rows]
+        if c in TEXT_COLUMNS:
+            arrays[c] = pa.array(["" if v is None else str(v) for v in values], type=pa.string())
+        elif c == "frames":
+            arrays[c] = pa.array([int(v) for v in values], type=pa.int64())
+        else:
+            arrays[c] = pa.array([math.nan if v is None else float(v) for v in values], type=pa.float64())
+    with atomic_output(path) as tmp:
+        pq.write_table(pa.table(arrays), tmp)
+
+
+def read_metrics(path: Path) -> list[dict]:
+    """The rows of a metrics.parquet as dicts."""
+    return pq.read_table(path).to_pylist()
+
+
+def summarise(
+    rows: Sequence[Mapping], fmd: Mapping[tuple[str, str, str], float], methods: Sequence[str],
+    styles: Sequence[str], neutral: str,
+) -> list[dict]:  # fmt: skip
+    """Means per method x style (all groups), and per method x group over the target styles.
+
+    A method's FMD over several styles is the mean of its per-style FMDs.
+    """
+    out = []
+    for method in methods:
+        for style in [*styles, *([neutral] if method == "real" else [])]:
+            srows = [r for r in rows if r["method"] == method and r["style"] == style]
+            if srows:
+                out.append(summary_row(method, style, "all", srows, fmd.get((method, style, "all"), math.nan)))
+        for group in GROUPS:
+            grows = [r for r in rows if r["method"] == method and r["style"] in styles
+                     and (group == "all" or r["group"] == group)]  # fmt: skip
+            if grows:
+                f = mean([fmd[(method, s, group)] for s in styles if (method, s, group) in fmd])
+                out.append(summary_row(method, "all", group, grows, f))
+    return out
+
+
+def summary_row(method: str, style: str, group: str, rows: Sequence[Mapping], fmd: float) -> dict:
+    row = {"method": method, "style": style, "group": group, "n": len(rows), "FMD": fmd,
+           "SRA": mean([r["style_correct"] for r in rows]), "SRA_pose": mean([r["style_pose_correct"] for r in rows]),
+           "CRA": mean([r["action_correct"] for r in rows])}  # fmt: skip
+    row.update({c: mean([r[c] for r in rows]) for c in MEAN_COLUMNS})
+    return row
+
+
+def headline_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> list[dict]:
+    """Per method and group (walk+turn, run, all): the headline numbers, with real clips' skating and jitter."""
+    real = {r["group"]: r for r in summary_rows if r["method"] == "real" and r["style"] == "all"}
+    out = []
+    for method in methods:
+        for r in summary_rows:
+            if r["method"] == method and r["style"] == "all":
+                ref = real.get(r["group"], {})
+                out.append({"method": method, "group": r["group"], "n": r["n"], **{k: r[k] for k in HEADLINE},
+                            "skating_real": ref.get("skating_ratio", math.nan),
+                            "jitter_real": ref.get("jitter", math.nan)})  # fmt: skip
+    return out
+
+
+HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:], "jitter_real")
+
+
+def seed_table(per_seed: Mapping[int, Sequence[Mapping]], confidence: float = 0.95) -> list[dict]:
+    """Mean and ``confidence`` t-interval half-width over seeds of every headline number, per method and group.
+
+    ``per_seed`` maps a training seed to its ``headline_rows``. With one seed the interval is NaN.
+    """
+    keys = sorted({(r["method"], r["group"]) for rows in per_seed.values() for r in rows},
+                  key=lambda k: (k[0], GROUPS.index(k[1]) if k[1] in GROUPS else 9))  # fmt: skip
+    out = []
+    for method, group in keys:
+        row: dict = {"method": method, "group": group, "seeds": len(per_seed)}
+        for col in HEADLINE_COLUMNS[3:]:
+            values = finite([r[col] for rows in per_seed.values() for r in rows
+                             if r["method"] == method and r["group"] == group])  # fmt: skip
+            row[col] = float(values.mean()) if values.size else math.nan
+            if values.size >= 2:
+                half = stats.t.ppf(0.5 + confidence / 2, values.size - 1) * values.std(ddof=1) / math.sqrt(values.size)
+                row[f"{col}_ci95"] = float(half)
+            else:
+                row[f"{col}_ci95"] = math.nan
+        out.append(row)
+    return out
+
+
+def read_headline(eval_dir: Path) -> list[dict]:
+    """``headline.csv`` of an evaluation folder as rows (numbers as floats)."""
+    import csv
+
+    path = Path(eval_dir) / "headline.csv"
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise ValueError(f"{path}: no rows")
+    text = ("method", "group")
+    return [{k: (v if k in text else (float(v) if v != "" else math.nan)) for k, v in r.items()} for r in rows]
+
+
+def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_md: Path, table_csv: Path) -> None:
+    """The headline numbers of several training seeds' evaluations: mean and 95 % interval, as Markdown and CSV."""
+    from reslgan.atomic import write_text
+    from reslgan.evaluate.report import csv_text, markdown_table
+
+    if len(eval_dirs) != len(seeds):
+        raise ValueError(f"{len(eval_dirs)} evaluation folders for {len(seeds)} seeds")
+    rows = seed_table({int(s): read_headline(Path(d)) for s, d in zip(seeds, eval_dirs, strict=True)})
+    columns = ["method", "group", "seeds", *(c for k in HEADLINE_COLUMNS[3:] for c in (k, f"{k}_ci95"))]
+    write_text(table_csv, csv_text(rows, columns))
+    shown = [{"method": r["method"], "group": r["group"], "seeds": r["seeds"],
+              **{k: _with_interval(r[k], r[f"{k}_ci95"]) for k in HEADLINE_COLUMNS[3:]}} for r in rows]  # fmt: skip
+    text = [f"# Headline over training seeds {', '.join(str(s) for s in seeds)}", "",
+            "Mean ± half-width of the 95 % t-interval over the seeds' evaluations (same data split, same inputs; "
+            "each seed retrains the refine net and every GAN variant).", "",
+            markdown_table(shown, ["method", "group", "seeds", *HEADLINE_COLUMNS[3:]])]  # fmt: skip
+    write_text(summary_md, "\n".join(text))
+
+
+def _with_interval(value: float, half: float) -> str:
+    if not np.isfinite(value):
+        return "n/a"
+    return f"{value:.3g}" if not np.isfinite(half) else f"{value:.3g} ± {half:.2g}"

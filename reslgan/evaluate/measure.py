@@ -1,0 +1,155 @@
+"""Measuring one output: every metric of one stylised clip, as one row of ``metrics.parquet``.
+
+An output is measured as the user gets it from ``reslgan stylize``: the final positions on the canonical
+skeleton (after IK and, by default, the foot fix), re-encoded to features for the judges, the spectra
+and the Gram distance. Content errors compare it with its input clip; skating and jitter are measured
+by the same rules on outputs, inputs and real clips.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from reslgan import features as feat
+from reslgan.baselines import GramStyle
+from reslgan.clips import Clip
+from reslgan.evaluate import metrics
+from reslgan.evaluate.judges import Judges
+from reslgan.evaluate.select import action_group
+
+CONTENT_COLUMNS = ("traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err")
+ROW_COLUMNS = (
+    "method", "style", "clip", "action", "group", "frames", *CONTENT_COLUMNS, "jitter", "jitter_input",
+    "jitter_ratio", "skating_ratio", "skating_before_fix", "skating_input", "slide_speed_mps", "raw_bone_err_max",
+    "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct", "pred_style_pose",
+    "style_pose_correct", "pred_action", "action_correct", "gram_dist", "spectral_dist", "ms", "fps", "error",
+)  # fmt: skip
+TEXT_COLUMNS = ("method", "style", "clip", "action", "group", "pred_style", "pred_style_pose", "pred_action", "error")
+
+
+@dataclass
+class Output:
+    """The positions (T, 21, 3) of one output at each stage: what the file holds, before the foot fix, raw."""
+
+    final: np.ndarray
+    before_fix: np.ndarray
+    raw: np.ndarray
+
+
+@dataclass
+class StyleReference:
+    """What an output of one target style is compared with: real train windows of that style."""
+
+    exemplars: np.ndarray  # (N, W, 66) real train windows (subsampled to max_exemplars)
+    spectrum: np.ndarray  # (bins, key joints) mean key-joint spectrum of the exemplars
+    key_joints: tuple[int, ...]
+    gram: GramStyle
+    fmd_features: dict[str, np.ndarray]  # action group -> style-judge embeddings of real train windows
+
+
+def style_references(
+    styles: Sequence[str], train: tuple[np.ndarray, dict[str, np.ndarray]], judges: Judges, refine,
+    fps: float, ecfg: Mapping, rng: np.random.Generator,
+) -> tuple[dict[str, StyleReference], list[str]]:  # fmt: skip
+    """Exemplars, mean spectra, Gram targets and FMD reference features of each style (none without train windows).
+
+    ``refine`` is the pretrained ``TrainedRefine`` whose encoder the Gram distance uses.
+    """
+    windows, cols = train
+    groups = np.array([action_group(a) for a in cols["action"]])
+    refs, notes = {}, []
+    for style in styles:
+        where = np.flatnonzero(cols["style"] == style)
+        if len(where) == 0:
+            notes.append(f"style {style!r} has no real train windows: its spectral and Gram distances and FMD are n/a")
+            continue
+        joints = metrics.key_joints(style, ecfg["key_joints"] or None)
+        ex = windows[where[_subsample(len(where), int(ecfg["max_exemplars"]), rng)]].astype(np.float64)
+        spectrum = metrics.mean_spectrum(list(ex), fps, joints, float(ecfg["spectrum_max_hz"]),
+                                         int(ecfg["spectrum_bins"]))  # fmt: skip
+        fmd: dict[str, np.ndarray] = {}
+        for group in ("all", *sorted(set(groups[where].tolist()))):
+            pool = where if group == "all" else where[groups[where] == group]
+            fmd[group] = judges.style.embed(windows[pool[_subsample(len(pool), int(ecfg["fmd_max_windows"]), rng)]])
+        refs[style] = StyleReference(ex, spectrum, joints, GramStyle(refine.refine, refine.mean, refine.std, list(ex)),
+                                     fmd)  # fmt: skip
+    return refs, notes
+
+
+def _subsample(n: int, k: int, rng: np.random.Generator) -> np.ndarray:
+    return np.arange(n) if n <= k else np.sort(rng.choice(n, k, replace=False))
+
+
+class Measurer:
+    """Computes one metrics row per output and collects what FMD and the spectra figures need."""
+
+    def __init__(self, judges: Judges, refs: Mapping[str, StyleReference], fps: float, ecfg: Mapping) -> None:
+        self.judges, self.refs, self.fps = judges, refs, fps
+        self.window_s = float(ecfg["traj_window_s"])
+        self.skating = (float(ecfg["skating_height_m"]), float(ecfg["skating_speed_mps"]))
+        self.spectrum_args = (float(ecfg["spectrum_max_hz"]), int(ecfg["spectrum_bins"]))
+        self.embeddings: dict[tuple[str, str, str], list[np.ndarray]] = {}
+        self.spectra: dict[tuple[str, str], list[np.ndarray]] = {}
+        self._input_cache: dict[str, tuple[float, float]] = {}
+
+    def _skate(self, positions: np.ndarray) -> tuple[float, float]:
+        return metrics.skating(positions, self.fps, *self.skating)
+
+    def _input_figures(self, clip: Clip) -> tuple[float, float]:
+        """(jitter, skating) of an input clip, once per clip."""
+        if clip.name not in self._input_cache:
+            p = np.asarray(clip.positions, np.float64)
+            self._input_cache[clip.name] = (metrics.jitter(p, self.fps), self._skate(p)[0])
+        return self._input_cache[clip.name]
+
+    def __call__(self, method: str, style: str, clip: Clip, out: Output | None, content: bool = True) -> dict:
+        """The row of ``out`` (an output of ``clip`` in ``style``; None: the clip itself, for real clips)."""
+        group = action_group(clip.action)
+        row: dict = {c: math.nan for c in ROW_COLUMNS}
+        row.update(method=method, style=style, clip=clip.name, action=clip.action, group=group,
+                   frames=int(clip.n_frames), error="", pred_style="", pred_style_pose="", pred_action="")  # fmt: skip
+        if out is None:
+            p = np.asarray(clip.positions, np.float64)
+            out = Output(p, p, p)
+        if not all(np.isfinite(x).all() for x in (out.final, out.raw)):
+            row["error"] = "non-finite output"
+            return row
+        features = feat.encode(out.final, self.fps)
+        if content:
+            row.update(metrics.content_errors(clip.positions, out.final, self.fps, self.window_s))
+            row["jitter_input"], row["skating_input"] = self._input_figures(clip)
+        row["jitter"] = metrics.jitter(out.final, self.fps)
+        row["jitter_ratio"] = row["jitter"] / row["jitter_input"] if content else math.nan
+        row["raw_bone_err_max"], row["raw_bone_err_mean"] = metrics.bone_length_error(out.raw)
+        row["export_bone_err_max"] = metrics.bone_length_error(out.final)[0]
+        row["export_dev_max_m"] = float(np.abs(out.before_fix - out.raw).max())
+        row["skating_ratio"], row["slide_speed_mps"] = self._skate(out.final)
+        row["skating_before_fix"] = self._skate(out.before_fix)[0]
+        for name, judge, correct in (("pred_style", self.judges.style, style),
+                                     ("pred_style_pose", self.judges.style_pose, style),
+                                     ("pred_action", self.judges.action, clip.action)):  # fmt: skip
+            row[name] = judge.predict_clip(features)[0]
+            row[name.replace("pred_", "") + "_correct"] = float(row[name] == correct)
+        ref = self.refs.get(style)
+        if ref is not None:
+            spec = metrics.joint_spectrum(features, self.fps, ref.key_joints, *self.spectrum_args)
+            row["spectral_dist"] = metrics.spectral_distance(spec, ref.spectrum)
+            row["gram_dist"] = ref.gram.distance(features)
+            self.spectra.setdefault((method, style), []).append(spec)
+        windows = self.judges.style.embed(self.judges.style.clip_windows(features))
+        for g in ("all", group):
+            self.embeddings.setdefault((method, style, g), []).append(windows)
+        return row
+
+    def fmd(self) -> dict[tuple[str, str, str], float]:
+        """Fréchet distance per (method, style, group) between output and real train windows' embeddings."""
+        out = {}
+        for (method, style, group), chunks in self.embeddings.items():
+            ref = self.refs.get(style)
+            if ref is not None and group in ref.fmd_features:
+                out[(method, style, group)] = metrics.frechet_distance(np.concatenate(chunks), ref.fmd_features[group])
+        return out

@@ -1,0 +1,63 @@
+# The default training preset: a CPU budget (refine + three GANs on the real data of config/shared.yaml in about
+# 20 minutes on 2 cores). Every key is documented in docs/training_config.md; presets `paper` and `ci` override
+# some of these values, a workflow config's `train:` section overrides any of them.
+fps: 60.0
+refine:
+  channels: [128, 128]
+  kernel: 5
+  pool: 2
+  dropout: 0.1
+  upsample: linear
+  batch_size: 32
+  lr: 1.0e-3
+  epochs: 40
+  max_steps: 1200
+  val_every: 100
+  checkpoint_every: 200
+  keep_checkpoints: 2
+generator:
+  enc_hidden: 128
+  hidden: 96
+  transfer_layers: 2
+  output_init_scale: 0.1
+  keep_root: true
+discriminator:
+  channels: 64
+  kernel: 5
+  layers: 2
+  inputs: pose
+gan:
+  batch_size: 32
+  lr_g: 2.0e-4
+  lr_d: 1.0e-4
+  rmsprop_alpha: 0.99
+  decay_start_epoch: 20
+  lr_gamma: 0.97
+  epochs: 1000
+  max_steps: 1200
+  d_steps: 1
+  adversarial: wgan-gp
+  gp_weight: 10.0
+  drift_weight: 1.0e-3
+  pairing: speed
+  pairing_k: 16
+  adversarial_on: output
+  weights:
+    adversarial: 1.0
+    refine: 5.0
+    root_velocity: 5.0
+    trajectory: 0.5
+    bone_length: 1000.0
+    joint_velocity: 0.25
+    change_acceleration: 1.0
+    foot_contact: 10.0
+    foot_height: 100.0
+  neutral_style: neutral
+  min_windows_per_style: 8
+  checkpoint_every: 250
+  keep_checkpoints: 2
+stylize:
+  refine_window: null
+  refine_hop: null
+  refine_mode: delta
+  smooth_sigma_frames: 3.0

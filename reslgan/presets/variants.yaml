@@ -1,0 +1,29 @@
+# GAN variants (the {variant} of the train_gan rule): each is a set of overrides of the training config, so an
+# ablation changes exactly the switches it names. docs/training_config.md explains each switch.
+full: {}
+# the paper's ablations
+no_recon:
+  gan: {weights: {root_velocity: 0.0, trajectory: 0.0, bone_length: 0.0, joint_velocity: 0.0,
+                  change_acceleration: 0.0, foot_contact: 0.0, foot_height: 0.0}}
+no_refine:
+  gan: {weights: {refine: 0.0}}
+  stylize: {refine_mode: none}
+# Res-LGAN as published: none of the content switches (root predicted by G, D sees the root velocities, random real
+# windows, no foot terms, no low-pass, R(M) as the output, D on M)
+baseline:
+  generator: {keep_root: false}
+  discriminator: {inputs: all}
+  gan: {pairing: random, adversarial_on: raw, weights: {foot_contact: 0.0, foot_height: 0.0}}
+  stylize: {refine_mode: full, smooth_sigma_frames: 0.0}
+# one content switch off at a time
+no_keep_root:
+  generator: {keep_root: false}
+no_pose_d:
+  discriminator: {inputs: all}
+  gan: {pairing: random}
+no_pairing:
+  gan: {pairing: random}
+no_feet:
+  gan: {weights: {foot_contact: 0.0, foot_height: 0.0}}
+no_smooth:
+  stylize: {smooth_sigma_frames: 0.0}

@@ -1,0 +1,196 @@
+"""Rotations as plain arrays, the one place reslgan converts and composes them.
+
+Conventions: quaternions are (..., 4) **scalar-last** ``(x, y, z, w)`` (scipy's order), Hamilton
+product, ``a * b`` applies ``b`` first; matrices are (..., 3, 3) acting on column vectors; Euler angles
+are intrinsic, in degrees unless told, in an order of upper-case axis letters (``"ZYX"``: a BVH
+``Zrotation Yrotation Xrotation`` joint, first letter outermost), like scipy's upper-case orders.
+
+Why some of this is numpy and not scipy ``Rotation``: the retarget path calls these on a few hundred
+frames per joint, where building a ``Rotation`` costs more than the arithmetic. Measured with scipy
+1.17 on the 2-core sandbox (``bench/parse.py`` section 5 prints the numpy rows again), scipy's time
+over ours at the path's shapes:
+
+==============  ===============  =============  ===================================================
+function        shape            scipy / numpy  so
+==============  ===============  =============  ===================================================
+quat_multiply   (600, 4)         8-11x          numpy (FK composes every joint with its parent)
+slerp           (300, 22, 4)     27-30x         numpy (scipy's Slerp takes one joint at a time)
+matrix_to_quat  (600, 21, 3, 3)  2.0-2.4x       numpy (the IK's output; also gives w >= 0)
+euler_to_quat   (600, 22, 3)     1.3-1.4x       numpy (BVH channels; 5-8x against the flat (N, 3) call)
+quat_to_matrix  (600, 22, 4)     ~0.3x          scipy: 6 % off read + retarget + features
+quat_to_euler   (T, J, 4)        -              scipy: BVH export and synthetic clips only
+==============  ===============  =============  ===================================================
+
+A "scipy everywhere" attempt fell to 13.5x ``bvhio.readAsHierarchy`` on read + retarget + features
+(goal 20x); this split measures 22-25x, and read + FK of whole skeletons 39-53x (16-18x before,
+when ``Motion.rotations`` called scipy's ``from_euler``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+#: The identity rotation as a scalar-last quaternion.
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+_AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
+_EPS = 1e-9
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` (apply ``b`` first), broadcast over leading axes."""
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
+
+
+def quat_inverse(quats: np.ndarray) -> np.ndarray:
+    """Inverse of unit quaternions (the conjugate)."""
+    return quats * np.array([-1.0, -1.0, -1.0, 1.0])
+
+
+def quat_apply(quats: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Rotate vectors (..., 3) by unit quaternions (..., 4), broadcast: ``v + 2w (u x v) + u x (2 u x v)``."""
+    u, w = quats[..., :3], quats[..., 3:]
+    t = 2.0 * cross(u, vectors)
+    return vectors + w * t + cross(u, t)
+
+
+def quat_to_matrix(quats: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions -> (..., 3, 3) rotation matrices (normalised first; zero or NaN give NaN)."""
+    q = np.asarray(quats, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    # normalize=False: already unit, and NaN passes through instead of raising (as the formula would).
+    return Rotation(q.reshape(-1, 4), normalize=False, copy=False).as_matrix().reshape(*q.shape[:-1], 3, 3)
+
+
+def matrix_to_quat(mats: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices -> (..., 4) quaternions with w >= 0 (Shepperd's method)."""
+    m = np.asarray(mats, dtype=np.float64)
+    shape = m.shape[:-2]
+    m = m.reshape(-1, 3, 3)
+    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    # Pick, per matrix, the largest of 4w^2, 4x^2, 4y^2, 4z^2 to divide by (numerically stable).
+    cand = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22, 1 + m00 + m11 + m22], axis=-1)
+    best = np.argmax(cand, axis=-1)
+    q = np.empty((len(m), 4))
+    for k in range(4):
+        sel = best == k
+        if not np.any(sel):
+            continue
+        a = m[sel]
+        r = np.sqrt(np.maximum(cand[sel, k], 1e-300))  # 2|q_k|; the others come out as 2 q_i (normalised below)
+        d = {
+            0: (r, (a[:, 0, 1] + a[:, 1, 0]) / r, (a[:, 0, 2] + a[:, 2, 0]) / r, (a[:, 2, 1] - a[:, 1, 2]) / r),
+            1: ((a[:, 0, 1] + a[:, 1, 0]) / r, r, (a[:, 1, 2] + a[:, 2, 1]) / r, (a[:, 0, 2] - a[:, 2, 0]) / r),
+            2: ((a[:, 0, 2] + a[:, 2, 0]) / r, (a[:, 1, 2] + a[:, 2, 1]) / r, r, (a[:, 1, 0] - a[:, 0, 1]) / r),
+            3: ((a[:, 2, 1] - a[:, 1, 2]) / r, (a[:, 0, 2] - a[:, 2, 0]) / r, (a[:, 1, 0] - a[:, 0, 1]) / r, r),
+        }[k]
+        q[sel] = np.stack(d, axis=-1)
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    q = np.where(q[:, 3:] < 0, -q, q)
+    return q.reshape(*shape, 4)
+
+
+def euler_to_quat(angles: np.ndarray, order: str, degrees: bool = True) -> np.ndarray:
+    """(..., len(order)) intrinsic Euler angles -> (..., 4) quaternions; ``order`` has 1-3 axis letters.
+
+    Same rotation as scipy's ``Rotation.from_euler(order.upper(), angles, degrees=degrees)``: one
+    elementary quaternion per axis, multiplied left to right.
+    """
+    half = np.asarray(angles, dtype=np.float64)
+    half = (np.radians(half) if degrees else half) * 0.5
+    out = None
+    for k, axis in enumerate(order.upper()):
+        q = np.zeros(half.shape[:-1] + (4,))
+        q[..., _AXIS_INDEX[axis]] = np.sin(half[..., k])
+        q[..., 3] = np.cos(half[..., k])
+        out = q if out is None else quat_multiply(out, q)
+    return out
+
+
+def quat_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
+    """(..., 4) quaternions -> (..., 3) intrinsic Euler angles in degrees (``order``: three axis letters)."""
+    q = np.asarray(quats, dtype=np.float64)
+    euler = Rotation.from_quat(q.reshape(-1, 4)).as_euler(order.upper(), degrees=True)
+    return euler.reshape(*q.shape[:-1], 3)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Spherical interpolation of quaternions, shortest arc; ``alpha`` broadcasts against ``q0[..., 0]``."""
+    alpha = np.asarray(alpha, dtype=np.float64)[..., None]
+    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.abs(dot).clip(max=1.0)
+    theta = np.arccos(dot)
+    sin_theta = np.sin(theta)
+    small = sin_theta < 1e-6
+    safe = np.where(small, 1.0, sin_theta)
+    w0 = np.where(small, 1.0 - alpha, np.sin((1.0 - alpha) * theta) / safe)
+    w1 = np.where(small, alpha, np.sin(alpha * theta) / safe)
+    out = w0 * q0 + w1 * q1
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def rotate_about(vectors: np.ndarray, angle: np.ndarray, axis: str) -> np.ndarray:
+    """Rotate (..., 3) vectors about the coordinate axis ``axis`` ("X", "Y" or "Z") by ``angle`` radians.
+
+    Written out as cos/sin: a planar rotation needs no quaternion, and it broadcasts a single vector
+    against many angles. About Y, +Z turns towards +X.
+    """
+    k = _AXIS_INDEX[axis.upper()]
+    i, j = (k + 1) % 3, (k + 2) % 3
+    c, s = np.cos(angle), np.sin(angle)
+    v = np.asarray(vectors, dtype=np.float64)
+    out: list[np.ndarray] = [np.empty(0)] * 3
+    out[i] = c * v[..., i] - s * v[..., j]
+    out[j] = s * v[..., i] + c * v[..., j]
+    out[k] = np.broadcast_to(v[..., k], out[i].shape)
+    return np.stack(out, axis=-1)
+
+
+def two_vector_frame(primary: np.ndarray, secondary: np.ndarray, axes: str = "XY") -> tuple[np.ndarray, np.ndarray]:
+    """Right-handed frames (..., 3, 3) whose ``axes[0]`` column is ``primary`` and ``axes[1]`` column lies
+    toward ``secondary`` (orthogonalised onto it); the third column completes the frame.
+
+    Also returns a mask of the frames where both vectors were usable (the others are identity).
+    """
+    first, second = (_AXIS_INDEX[a] for a in axes.upper())
+    third = 3 - first - second
+    a, ok_a = normalise(primary)
+    b, ok_b = normalise(secondary - np.sum(secondary * a, axis=-1, keepdims=True) * a)
+    c = cross(a, b) if (second - first) % 3 == 1 else cross(b, a)
+    columns: list[np.ndarray] = [np.empty(0)] * 3
+    columns[first], columns[second], columns[third] = a, b, c
+    ok = ok_a & ok_b
+    frame = np.stack(columns, axis=-1)
+    frame[~ok] = np.eye(3)
+    return frame, ok
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (np.cross is several times slower on small arrays, same result)."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def normalise(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors and a mask of the ones that were long enough to normalise (the others become 0)."""
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    ok = norm[..., 0] > _EPS
+    return np.where(ok[..., None], v / np.where(ok[..., None], norm, 1.0), 0.0), ok

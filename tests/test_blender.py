@@ -1,0 +1,207 @@
+"""Blender's own BVH importer reads our stylized BVH with every joint where our FK puts it (within 1 mm).
+
+The BVH files are written exactly as ``reslgan stylize`` exports (``bvh.write(positions_to_motion(...))``:
+canonical 21-joint skeleton, metres, Euler ZYX, 6 channels on Hips). A Python with Blender's ``bpy``
+module imports each one with ``bpy.ops.import_anim.bvh`` (its default options, spelled out), steps
+through every frame and writes the world position of every pose bone's head (= the BVH joint) to JSON;
+the test maps Blender's Z-up axes back to ours and compares with
+``kinematics.motion_positions(bvh.read(file))``.
+
+Blender runs in a subprocess, in its own interpreter: ``bpy`` wheels pin ``numpy<2`` (their C module
+is built against NumPy 1.x and warns, "may crash", under NumPy 2), so ``make test-blender`` puts
+``bpy`` into a separate venv (``.venv/blender``) instead of downgrading the project's NumPy. The
+interpreter is, in this order: ``$RESLGAN_BPY_PYTHON``; ``.venv/blender/bin/python`` when it has
+``bpy``; this interpreter when it has ``bpy`` (``pip install -e '.[blender]'``). With none the whole
+module is skipped with a reason, without importing ``bpy``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from reslgan import bvh
+from reslgan.kinematics import forward_kinematics, motion_positions, positions_to_motion
+from reslgan.skeleton import CANONICAL
+
+REPO = Path(__file__).resolve().parents[1]
+FPS = 60.0
+TOLERANCE_M = 1e-3  # the issue's bound: every joint, every frame within 1 mm
+
+
+def _bpy_python() -> str | None:
+    """The interpreter to run Blender in (see the module docstring), or None; never imports bpy here."""
+    explicit = os.environ.get("RESLGAN_BPY_PYTHON")
+    if explicit:
+        return explicit  # set on purpose (make test-blender): a broken one must fail, not skip
+    local = REPO / ".venv" / "blender" / "bin" / "python"
+    if local.exists() and any(local.parent.parent.glob("lib/python3*/site-packages/bpy/__init__*")):
+        return str(local)
+    if importlib.util.find_spec("bpy") is not None:
+        return sys.executable
+    return None
+
+
+BPY_PYTHON = _bpy_python()
+
+pytestmark = [
+    pytest.mark.blender,
+    pytest.mark.skipif(
+        BPY_PYTHON is None,
+        reason="Blender's bpy module is not installed: run `make test-blender` (bpy in .venv/blender) "
+        "or `pip install -e '.[blender]'` (pins numpy<2), or set RESLGAN_BPY_PYTHON to a Python with bpy",
+    ),
+]
+
+# Runs inside the bpy interpreter (stdlib + bpy only). argv: BVH path, JSON output path.
+BLENDER_SCRIPT = r"""
+import json
+import sys
+
+import bpy
+
+bvh_path, out_path = sys.argv[-2:]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+options = dict(
+    global_scale=1.0, frame_start=1, use_fps_scale=False, update_scene_fps=False,
+    update_scene_duration=False, use_cyclic=False, rotate_mode="NATIVE", axis_forward="-Z", axis_up="Y",
+)  # the importer's defaults
+result = bpy.ops.import_anim.bvh(filepath=bvh_path, **options)
+scene = bpy.context.scene
+(obj,) = [o for o in scene.objects if o.type == "ARMATURE"]
+action = obj.animation_data.action
+first, last = (int(round(f)) for f in action.frame_range)
+heads = []
+for frame in range(first, last + 1):
+    scene.frame_set(frame)
+    heads.append([list(obj.matrix_world @ pbone.head) for pbone in obj.pose.bones])
+with open(out_path, "w") as fh:
+    json.dump({
+        "result": sorted(result), "blender": bpy.app.version_string, "options": options,
+        "frame_range": [first, last], "names": [pbone.name for pbone in obj.pose.bones],
+        "rotation_modes": sorted({pbone.rotation_mode for pbone in obj.pose.bones}), "heads": heads,
+    }, fh)
+"""
+
+
+def blender_joint_positions(path: Path, tmp_path: Path) -> tuple[np.ndarray, dict]:
+    """Joint positions (T, J, 3) that Blender's importer gives ``path``, in our axes (Y up), and the JSON."""
+    script = tmp_path / "blender_import.py"
+    script.write_text(BLENDER_SCRIPT)
+    out = tmp_path / f"{path.stem}.blender.json"
+    proc = subprocess.run(
+        [BPY_PYTHON, str(script), str(path), str(out)], capture_output=True, text=True, timeout=600, check=False
+    )
+    assert proc.returncode == 0 and out.is_file(), f"Blender run failed ({proc.returncode}):\n{proc.stderr[-4000:]}"
+    data = json.loads(out.read_text())
+    heads = np.array(data["heads"], dtype=np.float64)
+    # The importer maps BVH axes (forward -Z, up Y) to Blender's (forward Y, up Z): (x, y, z) -> (x, -z, y).
+    ours = np.stack([heads[..., 0], heads[..., 2], -heads[..., 1]], axis=-1)
+    return ours, data
+
+
+def check_against_blender(path: Path, tmp_path: Path) -> float:
+    """Import ``path`` in Blender and compare every joint of every frame with our FK; returns the max error (m)."""
+    motion = bvh.read(path)
+    assert motion.skeleton.names == CANONICAL.names
+    assert set(motion.rotation_orders) == {"ZYX"}
+    ours = motion_positions(motion)
+    theirs, data = blender_joint_positions(path, tmp_path)
+    assert data["result"] == ["FINISHED"]
+    assert tuple(data["names"]) == CANONICAL.names
+    assert data["rotation_modes"] == ["ZYX"]  # NATIVE: the file's channel order
+    assert data["frame_range"] == [1, motion.n_frames]  # frame k of the file is Blender frame k + 1
+    assert theirs.shape == ours.shape
+    err = np.linalg.norm(theirs - ours, axis=-1)
+    worst = np.unravel_index(np.argmax(err), err.shape)
+    print(
+        f"{path.name}: Blender {data['blender']}, {motion.n_frames} frames, max joint error {err.max() * 1e3:.5f} mm "
+        f"(frame {worst[0]}, {CANONICAL.names[worst[1]]}), mean {err.mean() * 1e3:.5f} mm"
+    )
+    assert err.max() < TOLERANCE_M, (
+        f"{CANONICAL.names[worst[1]]} at frame {worst[0]} is {err.max() * 1e3:.3f} mm from our FK"
+    )
+    # The comparison is not vacuous: the same check one frame off, or in Blender's own axes, fails by far.
+    assert np.linalg.norm(theirs[1:] - ours[:-1], axis=-1).max() > 10 * TOLERANCE_M
+    assert np.linalg.norm(np.asarray(data["heads"]) - ours, axis=-1).max() > 100 * TOLERANCE_M
+    return float(err.max())
+
+
+def write_stylized(positions: np.ndarray, path: Path) -> Path:
+    """Write positions the way ``stylize`` exports them: IK onto CANONICAL, Euler ZYX BVH."""
+    bvh.write(positions_to_motion(positions, FPS, source=path.name), path)
+    return path
+
+
+def wild_positions(frames: int = 150, seed: int = 7) -> np.ndarray:
+    """FK positions of CANONICAL with large, smooth rotations on every joint and a travelling, turning root.
+
+    Each joint turns about its own random axis by up to 110-170 degrees (plus a second, faster
+    component), the root yaws through 1.5 turns; so the IK's Euler ZYX angles wrap and pass near
+    gimbal lock (Y rotation near +-90 degrees).
+    """
+    rng = np.random.default_rng(seed)
+    n = len(CANONICAL)
+    t = np.arange(frames) / FPS
+    axes = rng.normal(size=(2, n, 3))
+    axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
+    amp = np.radians(rng.uniform(110.0, 170.0, size=n))
+    freq, phase = rng.uniform(0.3, 1.2, size=n), rng.uniform(0.0, 2.0 * np.pi, size=n)
+    angle = amp * np.sin(2.0 * np.pi * freq * t[:, None] + phase)  # (T, J)
+    wobble = np.radians(40.0) * np.sin(2.0 * np.pi * 2.5 * freq * t[:, None])
+    rotvec = angle[..., None] * axes[0] + wobble[..., None] * axes[1]
+    quats = Rotation.from_rotvec(rotvec.reshape(-1, 3)).as_quat().reshape(frames, n, 4)
+    yaw = Rotation.from_euler("y", 3.0 * np.pi * t[:, None] / t[-1]).as_quat()  # 1.5 turns over the clip
+    root = Rotation.from_quat(yaw) * Rotation.from_quat(quats[:, 0])
+    quats[:, 0] = root.as_quat()
+    translations = np.broadcast_to(CANONICAL.offsets, (frames, n, 3)).copy()
+    translations[:, 0] = np.stack([2.0 * np.sin(t), 0.95 + 0.2 * np.sin(3.0 * t), 3.0 * t], axis=-1)
+    return forward_kinematics(CANONICAL, quats, translations)[0]
+
+
+def test_wild_rotations_on_every_joint(tmp_path: Path) -> None:
+    path = write_stylized(wild_positions(), tmp_path / "wild.bvh")
+    euler = bvh.read(path).euler
+    assert np.abs(euler).max() > 170.0  # angles wrap
+    assert np.abs(euler[:, :, 1]).max() > 80.0  # ZYX's middle (Y) angle near gimbal lock
+    assert check_against_blender(path, tmp_path) < TOLERANCE_M
+
+
+def test_synthetic_walk(tmp_path: Path) -> None:
+    """The procedural tired walk (CMU skeleton, 120 fps), retargeted as stylize retargets its input."""
+    from reslgan import retarget, synthetic
+
+    clip = synthetic.generate_clip("tired", "walk", seed=3, seconds=3.0)
+    positions = retarget.retarget(retarget.drop_tpose_frame(clip), fps=FPS).positions
+    path = write_stylized(positions, tmp_path / "synthetic_tired_walk.bvh")
+    assert check_against_blender(path, tmp_path) < TOLERANCE_M
+
+
+@pytest.mark.shared
+def test_real_cmu_walk(tmp_path: Path, shared_mocap: Path) -> None:
+    """CMU 12_01 (MotionBuilder-2010 release), retargeted onto the canonical skeleton at 60 fps."""
+    from reslgan import retarget
+
+    clip = bvh.read(shared_mocap / "cmu/mb2010/12_01.bvh")
+    positions = retarget.retarget(retarget.drop_tpose_frame(clip), fps=FPS).positions
+    path = write_stylized(positions, tmp_path / "12_01_canonical.bvh")
+    assert check_against_blender(path, tmp_path) < TOLERANCE_M
+
+
+@pytest.mark.shared
+@pytest.mark.slow
+def test_real_stylize_output(tmp_path: Path, shared_mocap: Path, tiny_model: Path) -> None:
+    """What `reslgan stylize` itself writes: the tiny real model's tired 12_01 (feet fixed)."""
+    from reslgan import stylize
+
+    out = tmp_path / "12_01_tired.bvh"
+    stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, fix_feet=True)
+    assert check_against_blender(out, tmp_path) < TOLERANCE_M

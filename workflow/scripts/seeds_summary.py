@@ -1,0 +1,9 @@
+"""Snakemake script of rule seeds_summary: unpack, then call reslgan.evaluate.aggregate.write_seed_summary."""
+from reslgan.evaluate.aggregate import write_seed_summary
+from reslgan.logs import log_to
+
+with log_to(snakemake.log[0]):  # noqa: F821
+    write_seed_summary(
+        list(snakemake.input.evals), snakemake.params.seeds,  # noqa: F821
+        snakemake.output.summary, snakemake.output.table,  # noqa: F821
+    )
