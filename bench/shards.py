@@ -7,7 +7,7 @@ each epoch, so read time is what matters; the question is whether compression pa
 
 from __future__ import annotations
 
-import sys
+import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -36,7 +36,9 @@ def _read(path: Path, repeats: int = 3) -> float:
 
 
 def main() -> int:
-    index = Path(sys.argv[1] if len(sys.argv) > 1 else "data/shared/shards/index.parquet")
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("index", nargs="?", default="data/shared/shards/index.parquet", help="a shard index.parquet")
+    index = Path(parser.parse_args().index)
     if not index.is_file():
         print(f"no shard index at {index}: run `snakemake -j2 --until shards --configfile config/shared.yaml` first")
         return 1

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from reslgan import baselines, bvh, features, stylize
+from reslgan import baselines, batch, bvh, features, stylize
 from reslgan.kinematics import positions_to_motion
 from reslgan.models import (
     Generator,
@@ -52,12 +52,14 @@ def build_model(preset: str, feats: np.ndarray, styles: list[str], path: Path):
     cfg = resolve_config({"preset": preset})
     gen_cfg = GeneratorConfig(**cfg["generator"])
     rc = cfg["refine"]
-    ref_cfg = RefineConfig(channels=tuple(rc["channels"]), kernel=rc["kernel"], pool=rc["pool"], dropout=rc["dropout"])
+    ref_cfg = RefineConfig(channels=tuple(rc["channels"]), kernel=rc["kernel"], pool=rc["pool"], dropout=rc["dropout"],
+                           upsample=rc["upsample"])  # fmt: skip
     torch.manual_seed(0)
     meta = {"styles": styles, "neutral": "neutral", "mean": feats.mean(0).tolist(),
             "std": np.maximum(feats.std(0), 1e-3).tolist(), "generator_config": gen_cfg.to_dict(),
             "refine_config": ref_cfg.to_dict(), "variant": "full", "fps": FPS, "refine_window": 120,
-            "refine_hop": 60}  # fmt: skip
+            "refine_hop": 60, "refine_mode": cfg["stylize"]["refine_mode"],
+            "smooth_sigma_frames": cfg["stylize"]["smooth_sigma_frames"]}  # fmt: skip
     save_trained(path, Generator(len(styles), gen_cfg), RefineNet(ref_cfg), meta)
     return load_trained(path)
 
@@ -142,7 +144,7 @@ def bench_batch(model_path: Path, style: str, n: int, out_dir: Path) -> list[tup
     rows = []
     for jobs in (1, 2):
         t0 = time.perf_counter()
-        result = stylize.stylize_batch(model_path, [style], clips, out_dir / f"batch{jobs}", progress=False, jobs=jobs)
+        result = batch.stylize_batch(model_path, [style], clips, out_dir / f"batch{jobs}", progress=False, jobs=jobs)
         rows.append((jobs, time.perf_counter() - t0, result.frames))
     return rows
 

@@ -31,7 +31,8 @@ def random_windows(n: int, window: int, device: torch.device, seed: int = 0) -> 
     rng = np.random.default_rng(seed)
     x = torch.from_numpy(rng.standard_normal((n, window, 66), dtype=np.float32)).to(device)
     styles = np.array([STYLES[i % len(STYLES)] for i in range(n)])
-    return WindowSet(x, styles, np.zeros(66, np.float32), np.ones(66, np.float32))
+    contacts = torch.from_numpy((rng.random((n, window, 4)) < 0.5).astype(np.float32)).to(device)
+    return WindowSet(x, styles, np.zeros(66, np.float32), np.ones(66, np.float32), contacts)
 
 
 def _sync(device: torch.device) -> None:
@@ -44,15 +45,17 @@ def bench_gan(cfg: dict, data: WindowSet, device: torch.device, steps: int, warm
     gc = cfg["gan"]
     rc = cfg["refine"]
     targets, _ = target_styles(data.styles, "neutral", 1)
-    refine = RefineNet(RefineConfig(channels=tuple(rc["channels"]), kernel=rc["kernel"], pool=rc["pool"]))
-    trainer = GanTrainer(cfg, len(targets), refine, data.mean, data.std, "full", device)
-    batches = GanBatches(data, "neutral", targets, int(gc["batch_size"]), int(gc["d_steps"]), seed=0)
+    refine = RefineNet(RefineConfig(channels=tuple(rc["channels"]), kernel=rc["kernel"], pool=rc["pool"],
+                                    upsample=rc["upsample"]))  # fmt: skip
+    trainer = GanTrainer(cfg, len(targets), refine, data.mean, data.std, device)
+    batches = GanBatches(data, "neutral", targets, int(gc["batch_size"]), int(gc["d_steps"]), seed=0,
+                         pairing=gc["pairing"], pairing_k=int(gc["pairing_k"]))  # fmt: skip
     wait = total = cpu = 0.0
     for step in range(warmup + steps):
         t0, c0 = time.perf_counter(), time.process_time()
         b = batches.batch(step)
         t1 = time.perf_counter()
-        trainer.step(b, step + 1)
+        trainer.step(b)
         _sync(device)
         t2 = time.perf_counter()
         if step >= warmup:
@@ -63,7 +66,7 @@ def bench_gan(cfg: dict, data: WindowSet, device: torch.device, steps: int, warm
 def bench_refine(cfg: dict, data: WindowSet, device: torch.device, steps: int, warmup: int) -> tuple[float, ...]:
     rc = cfg["refine"]
     model = RefineNet(RefineConfig(channels=tuple(rc["channels"]), kernel=rc["kernel"], pool=rc["pool"],
-                                   dropout=rc["dropout"])).to(device)  # fmt: skip
+                                   dropout=rc["dropout"], upsample=rc["upsample"])).to(device)  # fmt: skip
     opt = torch.optim.Adam(model.parameters(), lr=float(rc["lr"]))
     batches = RefineBatches(data, int(rc["batch_size"]), seed=0)
     wait = total = cpu = 0.0
@@ -71,7 +74,7 @@ def bench_refine(cfg: dict, data: WindowSet, device: torch.device, steps: int, w
         t0, c0 = time.perf_counter(), time.process_time()
         _, x = batches.batch(step)
         t1 = time.perf_counter()
-        refine_step(model, opt, x, step + 1)
+        refine_step(model, opt, x)
         _sync(device)
         t2 = time.perf_counter()
         if step >= warmup:

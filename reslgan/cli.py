@@ -102,7 +102,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 
 def _cmd_stylize(args: argparse.Namespace) -> int:
-    from reslgan import stylize
+    from reslgan import batch, stylize
 
     if args.list_styles:
         for style in stylize.list_styles(args.model):
@@ -133,7 +133,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
 
         tqdm.write(f"error: {message}", file=sys.stderr)
 
-    result = stylize.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
+    result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
                                    fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs)  # fmt: skip
     seconds = max(result.seconds, 1e-9)
     print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "

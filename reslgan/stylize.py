@@ -6,7 +6,8 @@ on the features, decode from the input's own start position and heading, project
 skeleton (IK, then FK), pin the feet where the input had them planted (on by default), IK again and
 write BVH. ``stylize_clip`` is that path for canonical positions, and the evaluation calls it too, so
 its numbers are those of exactly the motion a user gets in the file; ``finish_clip`` is its second half
-(decoded positions -> exported motion), which the Gram baseline shares.
+(decoded positions -> exported motion), which the Gram baseline shares. Many files at once:
+``reslgan.batch``; one frame at a time: ``Streamer`` (``reslgan.streaming``).
 
 The network's raw output does not have exactly canonical bone lengths (the reconstruction loss only
 pulls it there); IK fixes them by keeping each bone's direction. The report states both errors.
@@ -24,6 +25,7 @@ import numpy as np
 
 from reslgan.models import TrainedModel, torch_threads
 from reslgan.skeleton import CANONICAL
+from reslgan.streaming import StreamFrame, Streamer  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
 if TYPE_CHECKING:
     from reslgan.motion import Motion
@@ -122,7 +124,8 @@ def list_styles(model_path: str | os.PathLike) -> list[str]:
     return list(load_model(model_path).styles)
 
 
-def _check_style(model: TrainedModel, style: str) -> None:
+def check_style(model: TrainedModel, style: str) -> None:
+    """ValueError listing the model's styles when it does not know ``style``."""
     if style not in model.styles:
         raise ValueError(f"unknown style {style!r}; this model knows: {', '.join(model.styles)}")
 
@@ -131,7 +134,7 @@ def stylize_features(
     model: TrainedModel, features: np.ndarray, style: str, *, threads: int | None = None
 ) -> np.ndarray:
     """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R as the model's mode says)."""
-    _check_style(model, style)
+    check_style(model, style)
     with torch_threads(threads):
         out = model.stylize(np.asarray(features, dtype=np.float64), style)
     return np.asarray(out, dtype=np.float64)
@@ -196,7 +199,7 @@ def stylize_clip(
     """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``."""
     from reslgan import features
 
-    _check_style(model, style)
+    check_style(model, style)
     positions = _check_clip(positions, fps, model.fps)
     feats = features.encode(positions, fps)
     start = features.root_start(positions, fps)
@@ -232,7 +235,7 @@ def read_input(
     return result, result.dropped_tpose
 
 
-def _export(clip: StylizedClip, model_fps: float, out_fps: float | None, out_bvh: Path, source: str) -> Motion:
+def export_clip(clip: StylizedClip, model_fps: float, out_fps: float | None, out_bvh: Path, source: str) -> Motion:
     """Write the final motion of ``clip`` to ``out_bvh`` (atomically), resampled to ``out_fps``; returns it."""
     from reslgan import bvh
     from reslgan.kinematics import resample
@@ -248,7 +251,7 @@ def _export(clip: StylizedClip, model_fps: float, out_fps: float | None, out_bvh
     return motion
 
 
-def _report(
+def clip_report(
     clip: StylizedClip, motion: Motion, target: Retargeted, dropped: bool, style: str, in_bvh: Path, out_bvh: Path,
     model_fps: float, fix_feet: bool, t0: float, previews: list[str],
 ) -> StylizeReport:  # fmt: skip
@@ -293,7 +296,7 @@ def stylize_file(
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
-    _check_style(model, style)  # fail before reading the BVH
+    check_style(model, style)  # fail before reading the BVH
     if preview is not None:
         from reslgan.preview import preview_targets
 
@@ -301,206 +304,11 @@ def stylize_file(
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     target, dropped = read_input(in_bvh, model.fps, skeleton=skeleton, fps_in=fps_in)
     clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
-    motion = _export(clip, model.fps, fps, out_bvh, str(in_bvh))
+    motion = export_clip(clip, model.fps, fps, out_bvh, str(in_bvh))
     previews: list[str] = []
     if preview is not None:
         from reslgan.preview import write_preview
 
         written = write_preview(clip.input, clip.final, model.fps, preview, title=f"{in_bvh.name} -> {style}")
         previews = [str(p) for p in written]
-    return _report(clip, motion, target, dropped, style, in_bvh, out_bvh, model.fps, fix_feet, t0, previews)
-
-
-# ------------------------------------------------------------------------------------------------ batches
-
-
-@dataclass
-class BatchResult:
-    """What ``stylize_batch`` did: a report per written file, and (input, one-line message) per failure."""
-
-    reports: list[StylizeReport] = field(default_factory=list)
-    failed: list[tuple[str, str]] = field(default_factory=list)
-    seconds: float = 0.0
-
-    @property
-    def frames(self) -> int:
-        return sum(r.frames for r in self.reports)
-
-
-def collect_inputs(paths: list[str | os.PathLike]) -> tuple[list[Path], list[tuple[str, str]]]:
-    """BVH files of ``paths`` (files as given, folders searched recursively for ``*.bvh``, sorted), and the
-    paths that are neither (with why), so a missing path is reported like a bad file, not a crash."""
-    files: list[Path] = []
-    bad: list[tuple[str, str]] = []
-    for raw in paths:
-        path = Path(raw)
-        if path.is_dir():
-            found = sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() == ".bvh")
-            if not found:
-                bad.append((str(path), f"{path}: no .bvh files in this folder"))
-            files += found
-        elif path.is_file():
-            files.append(path)
-        else:
-            bad.append((str(path), f"{path}: No such file or directory"))
-    return files, bad
-
-
-def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[tuple[Path, str], Path]:
-    """``OUTDIR/<style>/<input name>.bvh`` for every input and style; two inputs with one name are an error."""
-    seen: dict[str, Path] = {}
-    for path in inputs:
-        if path.stem in seen and seen[path.stem] != path:
-            raise ValueError(f"two inputs would write the same output name {path.stem}.bvh: {seen[path.stem]} and "
-                             f"{path}; stylize them into different output folders")  # fmt: skip
-        seen[path.stem] = path
-    return {(path, style): out_dir / style / f"{path.stem}.bvh" for path in inputs for style in styles}
-
-
-def _stylize_one_input(
-    model: TrainedModel, path: Path, targets: dict[str, Path], skeleton: str | os.PathLike, fps: float | None,
-    fix_feet: bool, threads: int | None,
-) -> tuple[list[StylizeReport], tuple[str, str] | None]:  # fmt: skip
-    """One input into every style of ``targets`` (style -> output): its reports, or (input, message) on failure."""
-    from reslgan.bvh import BVHError
-    from reslgan.retarget import RetargetError
-
-    reports: list[StylizeReport] = []
-    try:
-        t0 = time.perf_counter()
-        target, dropped = read_input(path, model.fps, skeleton=skeleton)
-        for style, out in targets.items():
-            clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
-            motion = _export(clip, model.fps, fps, out, str(path))
-            reports.append(_report(clip, motion, target, dropped, style, path, out, model.fps, fix_feet, t0, []))
-            t0 = time.perf_counter()
-    except (BVHError, RetargetError, ValueError, OSError) as exc:
-        message = " ".join(str(exc).split())
-        return reports, (str(path), message if str(path) in message else f"{path}: {message}")
-    return reports, None
-
-
-_WORKER_MODEL: TrainedModel | None = None
-
-
-def _worker_init(model_path: str) -> None:
-    global _WORKER_MODEL
-    import torch
-
-    torch.set_num_threads(1)
-    _WORKER_MODEL = load_model(model_path)
-
-
-def _worker_task(args: tuple) -> tuple[list[StylizeReport], tuple[str, str] | None]:
-    assert _WORKER_MODEL is not None
-    return _stylize_one_input(_WORKER_MODEL, *args)
-
-
-def stylize_batch(
-    model: TrainedModel | str | os.PathLike,
-    styles: list[str],
-    inputs: list[str | os.PathLike],
-    out_dir: str | os.PathLike,
-    *,
-    skeleton: str | os.PathLike = "auto",
-    fps: float | None = None,
-    fix_feet: bool = True,
-    progress: bool = True,
-    on_error=None,
-    jobs: int = 1,
-) -> BatchResult:
-    """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
-
-    ``model``: a loaded model or a model file. One model load per process; each input is read and
-    retargeted once for all its styles. ``jobs`` > 1 runs that many worker processes (one torch thread each,
-    each loading the model file once): every input is independent, so the files are the same for any
-    ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the usual
-    ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
-    BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
-    ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
-    half-written output. Unknown styles fail before any work.
-    """
-    from tqdm import tqdm
-
-    t_start = time.perf_counter()
-    model_path = None if isinstance(model, TrainedModel) else Path(model)
-    loaded = load_model(model_path) if model_path is not None else model
-    for style in styles:
-        _check_style(loaded, style)
-    files, bad = collect_inputs(list(inputs))
-    result = BatchResult(failed=list(bad))
-    for item in bad:
-        if on_error is not None:
-            on_error(*item)
-    targets = output_paths(files, styles, Path(out_dir))
-    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet) for path in files]
-    bar = tqdm(total=len(files) * len(styles), desc="stylize", unit="file", disable=not progress,
-               dynamic_ncols=True, mininterval=0.5)  # fmt: skip
-
-    def collect(reports: list[StylizeReport], failure: tuple[str, str] | None) -> None:
-        result.reports.extend(reports)
-        if failure is not None:
-            result.failed.append(failure)
-            if on_error is not None:
-                on_error(*failure)
-        bar.update(len(styles))
-
-    jobs = max(1, min(int(jobs), len(tasks)))
-    if jobs == 1:
-        for task in tasks:
-            collect(*_stylize_one_input(loaded, *task, 1))
-    else:
-        if model_path is None:
-            raise ValueError("stylize_batch with jobs > 1 needs the model file, not a loaded model")
-        from concurrent.futures import ProcessPoolExecutor
-        from multiprocessing import get_context
-
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn"), initializer=_worker_init,
-                                 initargs=(str(model_path),)) as pool:  # fmt: skip
-            for reports, failure in pool.map(_worker_task, [(*t, 1) for t in tasks]):
-                collect(reports, failure)
-    bar.close()
-    result.seconds = time.perf_counter() - t_start
-    return result
-
-
-LIBRARY_FIELDS = ("input", "style", "output", "frames", "fps", "family", "raw_bone_error_m", "skating_input",
-                  "skating_before", "skating_after")  # fmt: skip
-
-
-def stylize_library(
-    model_path: str | os.PathLike,
-    inputs: list[str | os.PathLike],
-    out_dir: str | os.PathLike,
-    *,
-    styles: list[str] | None = None,
-    skeleton: str | os.PathLike = "auto",
-    fix_feet: bool = True,
-    on_bad_input: str = "skip",
-    progress: bool = True,
-    jobs: int = 1,
-) -> BatchResult:
-    """The workflow's batch stylization: ``stylize_batch`` into ``out_dir``, plus ``index.tsv`` (one row per
-    written file) and ``rejects.tsv`` (file, stage, reason). ``styles`` None: every style of the model.
-    ``on_bad_input="fail"`` stops with the first bad input's message (the files written so far stay).
-    """
-    from reslgan.atomic import write_tsv
-
-    if on_bad_input not in ("skip", "fail"):
-        raise ValueError(f"on_bad_input must be 'skip' or 'fail', got {on_bad_input!r}")
-    if not inputs:
-        raise ValueError("stylize.inputs is empty: name the BVH files or folders to stylize in the config")
-    model = load_model(model_path)
-    out = Path(out_dir)
-
-    def fail_fast(path: str, message: str) -> None:
-        if on_bad_input == "fail":
-            raise ValueError(f"stylize failed (on_bad_input: fail): {message}")
-
-    result = stylize_batch(model_path, list(styles or model.styles), inputs, out, skeleton=skeleton,
-                           fix_feet=fix_feet, progress=progress, on_error=fail_fast, jobs=jobs)  # fmt: skip
-    rows = [{k: getattr(r, k) for k in LIBRARY_FIELDS} for r in result.reports]
-    write_tsv(out / "index.tsv", rows, LIBRARY_FIELDS)
-    write_tsv(out / "rejects.tsv", [{"file": f, "stage": "stylize", "reason": m} for f, m in result.failed],
-              ("file", "stage", "reason"))  # fmt: skip
-    return result
+    return clip_report(clip, motion, target, dropped, style, in_bvh, out_bvh, model.fps, fix_feet, t0, previews)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from reslgan import bvh, features, footfix, stylize
+from reslgan import batch, bvh, features, footfix, stylize
 from reslgan.kinematics import motion_positions
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 
@@ -311,16 +311,16 @@ def test_batch_names_must_not_collide(tmp_path: Path) -> None:
     for d in ("a", "b"):
         (tmp_path / d).mkdir()
         (tmp_path / d / "walk.bvh").write_text("x")
-    files, bad = stylize.collect_inputs([tmp_path / "a", tmp_path / "b", tmp_path / "none"])
+    files, bad = batch.collect_inputs([tmp_path / "a", tmp_path / "b", tmp_path / "none"])
     assert [p.name for p in files] == ["walk.bvh", "walk.bvh"] and bad[0][1].endswith("No such file or directory")
     with pytest.raises(ValueError, match=r"two inputs would write the same output name walk\.bvh"):
-        stylize.output_paths(files, ["old"], tmp_path / "out")
+        batch.output_paths(files, ["old"], tmp_path / "out")
 
 
 @pytest.mark.shared
 def test_stylize_library_writes_index_and_rejects(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
     (tmp_path / "bad.bvh").write_text("not a bvh")
-    result = stylize.stylize_library(tiny_model, [shared_mocap / CMU_WALK, tmp_path / "bad.bvh"], tmp_path / "lib",
+    result = batch.stylize_library(tiny_model, [shared_mocap / CMU_WALK, tmp_path / "bad.bvh"], tmp_path / "lib",
                                      progress=False)  # fmt: skip
     assert len(result.reports) == 2 and len(result.failed) == 1  # every style of the model: old, tired
     index = (tmp_path / "lib" / "index.tsv").read_text().splitlines()
@@ -328,7 +328,7 @@ def test_stylize_library_writes_index_and_rejects(tiny_model: Path, shared_mocap
     rejects = (tmp_path / "lib" / "rejects.tsv").read_text().splitlines()
     assert len(rejects) == 2 and "bad.bvh" in rejects[1] and "\tstylize\t" in rejects[1]
     with pytest.raises(ValueError, match=r"on_bad_input: fail.*bad\.bvh"):
-        stylize.stylize_library(tiny_model, [tmp_path / "bad.bvh"], tmp_path / "lib2", on_bad_input="fail",
+        batch.stylize_library(tiny_model, [tmp_path / "bad.bvh"], tmp_path / "lib2", on_bad_input="fail",
                                 progress=False)  # fmt: skip
 
 

@@ -237,9 +237,11 @@ class _Evaluation:
         for m in self.methods:  # warm-up (first-call allocations, lazy CUDA init): timings measure the steady state
             if m != "gram" and runnable(m, clips[0], self.styles[0]):
                 produce(m, clips[0], self.styles[0], 0)
-        walks = [c for c in clips if action_group(c.action) == "walk+turn"] or clips
-        fig_clip = walks[0] if ecfg["figure_clip"] is None else clips[min(int(ecfg["figure_clip"]), len(clips) - 1)]
-        sample_names = {c.name for c in clips[: int(ecfg["sample_clips"])]}
+        walks_first = sorted(clips, key=lambda c: action_group(c.action) != "walk+turn")  # stable: names within
+        chosen = ecfg["figure_clip"]
+        fig_clip = walks_first[0] if chosen is None else clips[min(int(chosen), len(clips) - 1)]
+        samples = walks_first[: int(ecfg["sample_clips"])]
+        sample_names = {c.name for c in samples}
         gif_styles = set(self.styles[: int(ecfg["sample_gif_styles"])])
         jobs = [(c, s, m) for c in clips for s in self.styles for m in self.methods if runnable(m, c, s)]
         rows: list[dict] = []
@@ -268,7 +270,7 @@ class _Evaluation:
                     gifs.append((gif, f"{method} → {style} ({clip.name})"))
             bar.update(1)
         bar.close()
-        for clip in clips[: int(ecfg["sample_clips"])]:
+        for clip in samples:
             self._write_sample(clip, produce("identity", clip, self.styles[0], 0), "input", "", False)
         timing_rows = [
             {"method": m, "device": "cpu" if m in BASELINE_METHODS else str(self.device), "runs": len(v),

@@ -27,7 +27,7 @@ classifier_patience: 3   # early stop after this many epochs without a better va
 classifier_width: 64
 min_style_accuracy: 0.8  # below this (on real test windows) the summary and report warn that SRA means little
 fmd_max_windows: 1024    # cap on real reference windows per style for FMD
-sample_clips: 1          # input clips per method x style written as BVH under samples/
+sample_clips: 1          # input clips per method x style written as BVH under samples/ (walks and turns first)
 sample_gif_methods: [reslgan, no_recon, no_refine, gram]  # which of those get a side-by-side GIF
 sample_gif_styles: 3     # GIFs for the first N target styles only (a GIF takes ~1 s and ~0.5-1 MB)
 gif_seconds: 6.0

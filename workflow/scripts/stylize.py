@@ -1,10 +1,10 @@
-"""Snakemake script of rule stylize_library: unpack, then call reslgan.stylize.stylize_library.
+"""Snakemake script of rule stylize_library: unpack, then call reslgan.batch.stylize_library.
 
 The ``__main__`` guard matters here: the worker processes (spawned) import this file again, and must not
 start the job a second time.
 """
+from reslgan.batch import stylize_library
 from reslgan.logs import log_to
-from reslgan.stylize import stylize_library
 
 if __name__ == "__main__":
     cfg = snakemake.params.cfg  # noqa: F821
