@@ -25,7 +25,7 @@ import numpy as np
 
 from reslgan.models import TrainedModel, torch_threads
 from reslgan.skeleton import CANONICAL
-from reslgan.streaming import StreamFrame, Streamer  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
+from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
 if TYPE_CHECKING:
     from reslgan.motion import Motion
