@@ -180,7 +180,8 @@ def test_evaluate_metrics_rows(evaluated: Path) -> None:
         assert sorted({(r["clip"], r["style"]) for r in rows}) == sorted(
             (c, s) for c in inputs for s in ("tired", "zombie")
         )
-    assert {r["clip"] for r in table if r["method"] == "gram"} == {inputs[0]}  # gram_max_clips: 1
+    first_walk = min(c for c in inputs if "walk" in c)
+    assert {r["clip"] for r in table if r["method"] == "gram"} == {first_walk}  # gram_max_clips: 1, walks first
     for r in table:
         assert r["error"] == "", r
         assert r["export_bone_err_max"] <= 1e-6, r

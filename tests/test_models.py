@@ -98,26 +98,30 @@ def test_keep_root_passes_the_root_channels_through_exactly() -> None:
 
 
 def test_smoothing_low_passes_the_change_and_keeps_constants() -> None:
-    from reslgan.models.generator import gaussian_kernel, smooth_time
+    from reslgan.models.refine import gaussian_kernel, refine_output, smooth_time
 
     kernel = gaussian_kernel(2.0)
     assert kernel.shape == (13,) and kernel.sum().item() == pytest.approx(1.0)
     const = torch.full((1, 30, 3), 0.7)
-    assert torch.allclose(smooth_time(const, kernel), const, atol=1e-6)  # replicated edges: no droop at the ends
+    assert torch.allclose(smooth_time(const, 2.0), const, atol=1e-6)  # replicated edges: no droop at the ends
+    assert torch.equal(smooth_time(const, 0.0), const)  # sigma 0: off
     t = torch.arange(240, dtype=torch.float32)[None, :, None]
     slow, fast = torch.sin(2 * torch.pi * t / 60), torch.sin(2 * torch.pi * t / 4)  # 1 Hz and 15 Hz at 60 fps
-    gain = {name: smooth_time(x, kernel)[:, 20:-20].std().item() / x[:, 20:-20].std().item()
+    gain = {name: smooth_time(x, 2.0)[:, 20:-20].std().item() / x[:, 20:-20].std().item()
             for name, x in (("slow", slow), ("fast", fast))}  # fmt: skip
     assert gain["slow"] > 0.97 and gain["fast"] < 0.01  # style-rate motion passes, frame-rate jitter does not
     torch.manual_seed(0)
-    cfg = GeneratorConfig(enc_hidden=24, hidden=16, output_init_scale=5.0)
-    sharp = Generator(1, cfg)
-    soft = Generator(1, GeneratorConfig(**{**cfg.to_dict(), "smooth_sigma_frames": 2.0}))
-    soft.load_state_dict(sharp.state_dict())  # the filter has no parameters: the same weights load
-    x = torch.randn(1, 120, 66)
-    accel = {n: (g(x, torch.tensor([0])) - x).diff(dim=1).diff(dim=1).abs().mean().item()
-             for n, g in (("sharp", sharp), ("soft", soft))}  # fmt: skip
-    assert accel["soft"] < 0.5 * accel["sharp"]  # white-noise input: the raw change follows it frame by frame
+    neutral = torch.randn(1, 120, 66)  # white noise: the input's own detail is kept, however rough
+    motion = neutral + 0.3 * slow[:, :120].expand(1, 120, 66) + 0.1 * torch.randn(1, 120, 66)
+    with pytest.raises(ValueError, match="unknown refine mode 'sharp'"):
+        refine_output("sharp", None, motion, neutral)
+    out = refine_output("none", None, motion, neutral, smooth_sigma=3.0)
+    change, raw = (out - neutral)[:, 20:-20], (motion - neutral)[:, 20:-20]
+    accel = {n: c.diff(dim=1).diff(dim=1).abs().mean().item() for n, c in (("out", change), ("raw", raw))}
+    assert accel["out"] < 0.05 * accel["raw"]  # the change's frame-rate noise is gone ...
+    target = 0.3 * slow[:, 20:100]
+    assert (change - target).abs().mean() < 0.4 * (raw - target).abs().mean()  # ... its slow part is kept
+    assert torch.equal(refine_output("delta", lambda m: 2 * m, neutral, neutral, smooth_sigma=3.0), neutral)
 
 
 def test_pose_discriminator_ignores_the_root_velocities() -> None:

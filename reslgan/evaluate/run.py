@@ -4,8 +4,8 @@ Methods: ``reslgan`` (the full model), every other trained variant under its own
 ``no_recon``, ``no_refine``, ``baseline`` ...), ``identity`` (output = input: the floor of the content
 errors) and ``gram`` (Gram-matrix optimisation toward the style's real train windows, the classic
 baseline). Every method gets the same whole clips and target styles (``gram`` only the first
-``gram_max_clips`` clips: it is an optimisation per clip) and goes through the same export as
-``reslgan stylize`` (``stylize.stylize_clip`` / ``stylize.finish_clip``: IK, foot fix, IK). Real clips of
+``gram_max_clips`` clips, walks and turns first: it is an optimisation per clip) and goes through the same
+export as ``reslgan stylize`` (``stylize.stylize_clip`` / ``stylize.finish_clip``: IK, foot fix, IK). Real clips of
 every style are measured too (method ``real``), the reference for skating, jitter, spectra and FMD.
 
 The steps live in their own modules: ``select`` (inputs), ``judges`` (classifiers), ``measure`` (one
@@ -224,7 +224,8 @@ class _Evaluation:
         """Every input clip x target style x method: rows, timing rows, the figure clip's outputs and the GIFs."""
         ecfg = self.ecfg
         produce = self._producer(refs)
-        gram_clips = {c.name for c in clips[: int(ecfg["gram_max_clips"])]}
+        walks_first = sorted(clips, key=lambda c: action_group(c.action) != "walk+turn")  # stable: names within
+        gram_clips = {c.name for c in walks_first[: int(ecfg["gram_max_clips"])]}  # the samples' clips among them
         if "gram" in self.methods and len(gram_clips) < len(clips):
             self.notes.append(f"gram runs on the first {len(gram_clips)} of {len(clips)} input clips "
                               f"(gram_max_clips), {int(ecfg['gram_iterations'])} Adam iterations each")  # fmt: skip
@@ -237,7 +238,6 @@ class _Evaluation:
         for m in self.methods:  # warm-up (first-call allocations, lazy CUDA init): timings measure the steady state
             if m != "gram" and runnable(m, clips[0], self.styles[0]):
                 produce(m, clips[0], self.styles[0], 0)
-        walks_first = sorted(clips, key=lambda c: action_group(c.action) != "walk+turn")  # stable: names within
         chosen = ecfg["figure_clip"]
         fig_clip = walks_first[0] if chosen is None else clips[min(int(chosen), len(clips) - 1)]
         samples = walks_first[: int(ecfg["sample_clips"])]

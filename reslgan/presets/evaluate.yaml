@@ -18,7 +18,7 @@ gram_iterations: 200     # Adam iterations of the Gram baseline per clip and sty
 gram_lr: 0.03
 gram_content_weight: 1.0
 gram_style_weight: 1.0
-gram_max_clips: 5        # the Gram baseline (the slow one) runs on the first N input clips only
+gram_max_clips: 5        # the Gram baseline (the slow one) runs on the first N input clips only (walks first)
 classifier_epochs: 15    # the judges (style, pose-only style, action): at most this many epochs ...
 classifier_steps_per_epoch: 100  # ... of this many class-balanced batches
 classifier_batch_size: 64
