@@ -169,9 +169,12 @@ def grouped_bars(
         x = np.arange(len(methods))
         heights = [0.0 if math.isnan(v) else v for v in values]
         ax.bar(x, heights, color=[_colour(m, k) for k, m in enumerate(methods)])
+        upright = len(methods) > 5  # many bars: vertical labels, so neighbours' labels never overlap
         for xi, v in zip(x, values, strict=False):
-            ax.text(xi, 0.0 if math.isnan(v) else v, "n/a" if math.isnan(v) else f"{v:.3g}", ha="center",
-                    va="bottom", fontsize=7)  # fmt: skip
+            ax.text(xi, 0.0 if math.isnan(v) else v, "n/a" if math.isnan(v) else f" {v:.3g}", ha="center",
+                    va="bottom", fontsize=6 if upright else 7, rotation=90 if upright else 0)  # fmt: skip
+        if upright:
+            ax.margins(y=0.25)  # room for the labels above the tallest bar
         ax.set_xticks(x)
         ax.set_xticklabels(methods, rotation=30, ha="right", fontsize=7)
         ax.set_title(label, fontsize=8)
