@@ -227,8 +227,9 @@ class _Evaluation:
         walks_first = sorted(clips, key=lambda c: action_group(c.action) != "walk+turn")  # stable: names within
         gram_clips = {c.name for c in walks_first[: int(ecfg["gram_max_clips"])]}  # the samples' clips among them
         if "gram" in self.methods and len(gram_clips) < len(clips):
-            self.notes.append(f"gram runs on the first {len(gram_clips)} of {len(clips)} input clips "
-                              f"(gram_max_clips), {int(ecfg['gram_iterations'])} Adam iterations each")  # fmt: skip
+            iterations = int(ecfg["gram_iterations"])
+            self.notes.append(f"gram runs on the first {len(gram_clips)} of {len(clips)} input clips, walks and "
+                              f"turns first (gram_max_clips), {iterations} Adam iterations each")  # fmt: skip
 
         def runnable(method: str, clip: Clip, style: str) -> bool:
             if method == "gram":
