@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from reslgan.models import TrainedModel
+from reslgan.models import TrainedModel, check_strength
 from reslgan.stylize import StylizeReport, check_style, clip_report, export_clip, load_model, read_input, stylize_clip
 
 
@@ -61,7 +61,7 @@ def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[t
 
 def _stylize_one_input(
     model: TrainedModel, path: Path, targets: dict[str, Path], skeleton: str | os.PathLike, fps: float | None,
-    fix_feet: bool, threads: int | None,
+    fix_feet: bool, strength: float, threads: int | None,
 ) -> tuple[list[StylizeReport], tuple[str, str] | None]:  # fmt: skip
     """One input into every style of ``targets`` (style -> output): its reports, or (input, message) on failure."""
     from reslgan.bvh import BVHError
@@ -72,7 +72,8 @@ def _stylize_one_input(
         t0 = time.perf_counter()
         target, dropped = read_input(path, model.fps, skeleton=skeleton)
         for style, out in targets.items():
-            clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
+            clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads,
+                                strength=strength)  # fmt: skip
             motion = export_clip(clip, model.fps, fps, out, str(path))
             reports.append(clip_report(clip, motion, target, dropped, style, path, out, model.fps, fix_feet, t0, []))
             t0 = time.perf_counter()
@@ -110,6 +111,7 @@ def stylize_batch(
     progress: bool = True,
     on_error=None,
     jobs: int = 1,
+    strength: float = 1.0,
 ) -> BatchResult:
     """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
 
@@ -120,7 +122,7 @@ def stylize_batch(
     ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
     BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
     ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
-    half-written output. Unknown styles fail before any work.
+    half-written output. Unknown styles and a strength outside [0, 2] fail before any work.
     """
     from tqdm import tqdm
 
@@ -129,13 +131,14 @@ def stylize_batch(
     loaded = load_model(model_path) if model_path is not None else model
     for style in styles:
         check_style(loaded, style)
+    check_strength(strength)
     files, bad = collect_inputs(list(inputs))
     result = BatchResult(failed=list(bad))
     for item in bad:
         if on_error is not None:
             on_error(*item)
     targets = output_paths(files, styles, Path(out_dir))
-    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet) for path in files]
+    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet, strength) for path in files]
     bar = tqdm(total=len(files) * len(styles), desc="stylize", unit="file", disable=not progress,
                dynamic_ncols=True, mininterval=0.5)  # fmt: skip
 

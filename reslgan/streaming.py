@@ -31,7 +31,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from reslgan import features as feat
 from reslgan.kinematics import forward_kinematics, inverse_kinematics
-from reslgan.models import TrainedModel
+from reslgan.models import TrainedModel, check_strength
 from reslgan.models.refine import blend_weights, gaussian_kernel
 from reslgan.skeleton import CANONICAL
 
@@ -75,8 +75,10 @@ class Streamer:
     ``latency`` frames fill the pipeline); ``flush()`` ends the stream and returns the rest.
     """
 
-    def __init__(self, model: TrainedModel, style: str, *, refine_window: int = 16, refine_hop: int | None = None):
+    def __init__(self, model: TrainedModel, style: str, *, refine_window: int = 16, refine_hop: int | None = None,
+                 strength: float = 1.0):  # fmt: skip
         self.model = model
+        self.strength = check_strength(strength)
         self.sid = torch.tensor([model.style_id(style)])
         self.fps = float(model.fps)
         self.window = int(refine_window)
@@ -212,11 +214,11 @@ class Streamer:
         """Stylised feature frame t (66,), unnormalised: the input plus its low-passed change."""
         x = self._x[t]
         if self.model.refine_mode == "full":
-            out = x + self._change(t)
+            change = self._change(t)
         else:
             idx = np.clip(np.arange(t - self.lp_radius, t + self.lp_radius + 1), 0, self._refined - 1)
-            change = torch.stack([self._change(int(i)) for i in idx])
-            out = x + torch.as_tensor(self.lp_taps, dtype=change.dtype) @ change
+            change = torch.as_tensor(self.lp_taps, dtype=torch.float32) @ torch.stack([self._change(int(i)) for i in idx])
+        out = x + (change if self.strength == 1.0 else self.strength * change)
         y = out.numpy().astype(np.float64) * self.model.std + self.model.mean
         if self.model.generator.config.keep_root:
             y[feat.ROOT] = self._features[t][feat.ROOT]

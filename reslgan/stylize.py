@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from reslgan.models import TrainedModel, torch_threads
+from reslgan.models import TrainedModel, check_strength, torch_threads
 from reslgan.skeleton import CANONICAL
 from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
@@ -131,12 +131,13 @@ def check_style(model: TrainedModel, style: str) -> None:
 
 
 def stylize_features(
-    model: TrainedModel, features: np.ndarray, style: str, *, threads: int | None = None
+    model: TrainedModel, features: np.ndarray, style: str, *, threads: int | None = None, strength: float = 1.0
 ) -> np.ndarray:
-    """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R as the model's mode says)."""
+    """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R as the model's mode says);
+    ``strength`` scales the change (0: the input, 1: the model, up to 2)."""
     check_style(model, style)
     with torch_threads(threads):
-        out = model.stylize(np.asarray(features, dtype=np.float64), style)
+        out = model.stylize(np.asarray(features, dtype=np.float64), style, strength)
     return np.asarray(out, dtype=np.float64)
 
 
@@ -195,15 +196,17 @@ def stylize_clip(
     *,
     fix_feet: bool = True,
     threads: int | None = None,
+    strength: float = 1.0,
 ) -> StylizedClip:
-    """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``."""
+    """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``.
+    ``strength`` scales the change from the input (0: the input, 1: the model, up to 2)."""
     from reslgan import features
 
     check_style(model, style)
     positions = _check_clip(positions, fps, model.fps)
     feats = features.encode(positions, fps)
     start = features.root_start(positions, fps)
-    raw = features.decode(stylize_features(model, feats, style, threads=threads), fps, start)
+    raw = features.decode(stylize_features(model, feats, style, threads=threads, strength=strength), fps, start)
     return finish_clip(positions, raw, fps, fix_feet=fix_feet)
 
 
@@ -282,6 +285,7 @@ def stylize_file(
     preview: str | os.PathLike | None = None,
     model: TrainedModel | None = None,
     threads: int | None = 1,
+    strength: float = 1.0,
 ) -> StylizeReport:
     """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
 
@@ -291,19 +295,22 @@ def stylize_file(
     fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
     GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
     messages). threads: torch threads while the networks run (``reslgan.models.torch_threads``; 1 is the
-    fastest for one clip, None keeps torch's setting). Raises BVHError for an unreadable BVH,
+    fastest for one clip, None keeps torch's setting). strength: how much of the style's change to apply
+    (0: the input, 1: the model, up to 2). Raises BVHError for an unreadable BVH,
     RetargetError for an unknown skeleton, ValueError for an unknown style or a file that is not a model.
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
     check_style(model, style)  # fail before reading the BVH
+    check_strength(strength)
     if preview is not None:
         from reslgan.preview import preview_targets
 
         preview_targets(preview)  # an unwritable preview path fails before any work
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     target, dropped = read_input(in_bvh, model.fps, skeleton=skeleton, fps_in=fps_in)
-    clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads)
+    clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads,
+                        strength=strength)  # fmt: skip
     motion = export_clip(clip, model.fps, fps, out_bvh, str(in_bvh))
     previews: list[str] = []
     if preview is not None:

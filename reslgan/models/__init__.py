@@ -28,7 +28,7 @@ REFINE_FORMAT = "reslgan-refine-v1"
 DEVICE_ENV = "RESLGAN_DEVICE"
 
 __all__ = [
-    "DEVICE_ENV", "Discriminator", "DiscriminatorConfig", "Generator", "GeneratorConfig", "REFINE_MODES",
+    "DEVICE_ENV", "STRENGTH_RANGE", "check_strength", "Discriminator", "DiscriminatorConfig", "Generator", "GeneratorConfig", "REFINE_MODES",
     "RefineConfig", "RefineNet", "ResidualLSTMStack", "TrainedModel", "TrainedRefine", "load_refine", "load_trained",
     "refine_output", "refine_windowed", "resolve_device", "save_refine", "save_torch", "save_trained", "torch_threads",
     "GAN_FORMAT", "REFINE_FORMAT",
@@ -117,6 +117,18 @@ def load_refine(path: Path) -> TrainedRefine:
                          int(meta["window"]), meta.get("config", {}), list(meta.get("styles", [])))  # fmt: skip
 
 
+#: Style strength: 0 is the input exactly, 1 the model's output, 2 twice its change.
+STRENGTH_RANGE = (0.0, 2.0)
+
+
+def check_strength(strength: float) -> float:
+    """``strength`` as a float, or ValueError when it is outside ``STRENGTH_RANGE`` or not finite."""
+    s = float(strength)
+    if not (STRENGTH_RANGE[0] <= s <= STRENGTH_RANGE[1]):
+        raise ValueError(f"style strength must be in [{STRENGTH_RANGE[0]:g}, {STRENGTH_RANGE[1]:g}], got {strength!r}")
+    return s
+
+
 @dataclass
 class TrainedModel:
     """A trained generator and refine net, ready to stylise unnormalised feature clips."""
@@ -143,14 +155,16 @@ class TrainedModel:
         return self.styles.index(style)
 
     @torch.no_grad()
-    def stylize(self, features: np.ndarray, style: str) -> np.ndarray:
+    def stylize(self, features: np.ndarray, style: str, strength: float = 1.0) -> np.ndarray:
         """Stylised features (T, 66) float64 of unnormalised neutral features (T, 66).
 
         G runs once over the whole clip (its LSTMs take any length); R runs on overlapping windows of
         its training length, blended, as ``refine_mode`` says (``refine_output``). With ``keep_root`` the
-        root channels are the input's own float64 values, bit for bit.
+        root channels are the input's own float64 values, bit for bit. ``strength`` scales the change
+        (``check_strength``).
         """
         sid = self.style_id(style)
+        strength = check_strength(strength)
         f = np.asarray(features, dtype=np.float64)
         if f.ndim != 2 or f.shape[1] != self.mean.shape[0] or f.shape[0] < 2:
             raise ValueError(f"features must be (T>=2, {self.mean.shape[0]}), got {f.shape}")
@@ -161,7 +175,7 @@ class TrainedModel:
         def refine(z: torch.Tensor) -> torch.Tensor:
             return refine_windowed(self.refine, z, self.refine_window, self.refine_hop)
 
-        out = refine_output(self.refine_mode, refine, m, x, self.smooth_sigma).cpu().numpy().astype(np.float64)
+        out = refine_output(self.refine_mode, refine, m, x, self.smooth_sigma, strength).cpu().numpy().astype(np.float64)
         out = out * self.std + self.mean
         if self.generator.config.keep_root:
             out[:, ROOT] = f[:, ROOT]
@@ -184,7 +198,9 @@ def load_trained(path: Path) -> TrainedModel:
     meta = obj["meta"]
     styles = list(meta["styles"])
     gen = Generator(len(styles), GeneratorConfig(**meta["generator_config"]))
-    gen.load_state_dict(obj["generator"])
+    state = dict(obj["generator"])
+    state.setdefault("posture_prior", gen.posture_prior)  # files written before the prior: a zero prior
+    gen.load_state_dict(state)
     refine = RefineNet(RefineConfig(**meta["refine_config"]))
     refine.load_state_dict(obj["refine"])
     gen.eval()

@@ -32,6 +32,7 @@ class GeneratorConfig:
     transfer_layers: int = 2
     output_init_scale: float = 0.1
     keep_root: bool = False
+    posture_prior: str = "none"  # how training sets ``Generator.posture_prior`` (reslgan.posture.POSTURE_PRIORS)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -78,6 +79,12 @@ class Generator(nn.Module):
             # A small last layer starts G close to the identity (M ~ I): training learns the change.
             self.dec_linear[-1].weight.mul_(cfg.output_init_scale)
             self.dec_linear[-1].bias.zero_()
+        # The posture prior (normalised units, one row per style): a constant change G starts from and refines.
+        # Zero leaves G as the paper has it; training sets it to each style's mean pose offset from neutral at the
+        # same speed (reslgan.posture), so a style that is a large sustained change of posture (old, tired) need
+        # not be grown out of a near-identity start against the terms that keep the change small and slow.
+        self.register_buffer("posture_prior", torch.zeros(n_styles, self.n_out))
+
     def forward(self, x: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
         """``x`` (B, T, 66) normalised features, ``style`` (B,) long style ids -> (B, T, 66)."""
         if x.dim() != 3 or x.shape[-1] != self.config.n_features:
@@ -85,7 +92,7 @@ class Generator(nn.Module):
         h = self.enc_lstm(self.enc_linear(x))[0]
         h = self.transfer(h + self.style_embedding(style)[:, None, :])
         delta = self.dec_linear(self.dec_lstm(h)[0])
-        return self._add(x, delta)
+        return self._add(x, delta + self.posture_prior[style][:, None, :])
 
     def _add(self, x: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
         if self.n_out == x.shape[-1]:
@@ -107,4 +114,4 @@ class Generator(nn.Module):
             new.append(s)
         y, s = self.dec_lstm(h, state[-1])
         new.append(s)
-        return self._add(x, self.dec_linear(y)), new
+        return self._add(x, self.dec_linear(y) + self.posture_prior[style][:, None, :]), new

@@ -153,7 +153,7 @@ def smooth_time(x: torch.Tensor, sigma: float) -> torch.Tensor:
 
 
 def refine_output(
-    mode: str, refine, motion: torch.Tensor, neutral: torch.Tensor, smooth_sigma: float = 0.0
+    mode: str, refine, motion: torch.Tensor, neutral: torch.Tensor, smooth_sigma: float = 0.0, strength: float = 1.0
 ) -> torch.Tensor:
     """The stylised motion of G's ``motion`` for input ``neutral`` under refine ``mode`` (``refine``: a callable R).
 
@@ -161,13 +161,18 @@ def refine_output(
     last, so the output differs from the input only by slow motion. A style is a change of posture and
     swing below ~5 Hz; frame-to-frame noise of 1 mm in the change alone adds ~7 m/s^2 of joint acceleration
     at 60 fps, as much as a whole walk has, and R's convolutions can add such noise to the change.
+
+    ``strength`` scales the change last (0: the input exactly, 1: the model, up to 2), so a user trades style
+    for content knowingly; a strength of 1 returns the model's output unchanged.
     """
     if mode == "full":
-        return refine(motion)
+        out = refine(motion)
+        return out if strength == 1.0 else neutral + strength * (out - neutral)
     if mode == "delta":
         change = refine(motion) - refine(neutral)
     elif mode == "none":
         change = motion - neutral
     else:
         raise ValueError(f"unknown refine mode {mode!r}; choose one of {', '.join(REFINE_MODES)}")
-    return neutral + smooth_time(change, smooth_sigma)
+    change = smooth_time(change, smooth_sigma)
+    return neutral + (change if strength == 1.0 else strength * change)

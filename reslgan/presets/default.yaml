@@ -21,6 +21,7 @@ generator:
   transfer_layers: 2
   output_init_scale: 0.1
   keep_root: true
+  posture_prior: speed    # G starts from each style's mean pose offset from neutral at the same speed (none: off)
 discriminator:
   channels: 64
   kernel: 5
@@ -41,6 +42,7 @@ gan:
   drift_weight: 1.0e-3
   pairing: speed
   pairing_k: 16
+  ema_decay: 0.995        # the saved G is this average of its weights over steps (0: the last step's weights)
   adversarial_on: output
   weights:
     adversarial: 1.0

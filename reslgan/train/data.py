@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from reslgan.features import ROOT
+from reslgan.posture import nearest_in_pool, root_descriptors
 from reslgan.shards import load_stats, load_windows
 
 #: Independent random streams of one run (mixed into the seed so they never coincide).
@@ -89,27 +89,18 @@ class GanBatch:
 
 
 #: How real windows are drawn for D: ``random`` (any window of the style, the paper) or ``speed`` (among the
-#: ``pairing_k`` windows of the style whose root motion is closest to the input's, see ``root_descriptors``).
+#: ``pairing_k`` windows of the style whose root motion is closest to the input's, see ``window_descriptors``).
 PAIRINGS = ("random", "speed")
 
 
-def root_descriptors(data: WindowSet) -> np.ndarray:
-    """Per window (N, 3): mean forward speed (m/s), mean |sideways| speed (m/s), mean |turning rate| (rad/s).
+def window_descriptors(data: WindowSet) -> np.ndarray:
+    """``posture.root_descriptors`` of the set's windows (N, 3), unnormalised.
 
     What a neutral input's root does, so the real windows it is paired with move the same way: a D that
     compares a 1.1 m/s neutral walk's stylisation with 0.75 m/s old walks rewards G for slowing the legs
     down, which with the root kept is foot skating.
     """
-    root = data.windows[..., ROOT].cpu().numpy() * data.std[ROOT] + data.mean[ROOT]
-    return np.stack([root[..., 1].mean(1), np.abs(root[..., 2]).mean(1), np.abs(root[..., 0]).mean(1)], axis=1)
-
-
-def nearest_in_pool(queries: np.ndarray, pool: np.ndarray, k: int) -> np.ndarray:
-    """(Q, min(k, P)) indices into ``pool`` of each query's nearest rows (descriptors scaled by the pool's spread)."""
-    scale = np.maximum(pool.std(axis=0), 1e-3)
-    d = (((queries[:, None, :] - pool[None, :, :]) / scale) ** 2).sum(-1)
-    k = min(int(k), len(pool))
-    return np.argsort(d, axis=1, kind="stable")[:, :k]
+    return root_descriptors(data.windows.cpu().numpy() * data.std + data.mean)
 
 
 class GanBatches:
@@ -137,7 +128,7 @@ class GanBatches:
         # candidates[s][n]: the pool windows of style s that input window n may be paired with.
         self.candidates: list[np.ndarray] | None = None
         if pairing == "speed":
-            desc = root_descriptors(data)
+            desc = window_descriptors(data)
             row_of = np.full(data.n, -1)
             row_of[self.neutral_idx] = np.arange(len(self.neutral_idx))
             self._row_of = row_of

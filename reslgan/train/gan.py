@@ -16,6 +16,7 @@ M, does not count.
 
 from __future__ import annotations
 
+import copy
 import time
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from torch.optim.lr_scheduler import LRScheduler
 
 from reslgan import losses
 from reslgan.features import N_POSE
+from reslgan.posture import window_posture_offsets
 from reslgan.models import (
     Discriminator,
     DiscriminatorConfig,
@@ -87,15 +89,43 @@ class GanTrainer:
         self.sched_g = DelayedExponentialLR(self.opt_g, int(gc["decay_start_epoch"]), float(gc["lr_gamma"]))
         self.gp_weight, self.drift_weight = float(gc["gp_weight"]), float(gc["drift_weight"])
         self.recon_on = any(self.weights[k] != 0.0 for k in losses.RECONSTRUCTION_TERMS)
+        # G's weights averaged over steps (0: off): a GAN's last step is one point of an oscillation, the average
+        # is the centre it oscillates around, so the saved model depends less on where the run stopped.
+        self.ema_decay = float(gc["ema_decay"])
+        self.ema = copy.deepcopy(self.gen).eval().requires_grad_(False) if self.ema_decay > 0 else None
         self.gen.train()
         self.disc.train()
 
+    def set_posture_prior(self, prior: np.ndarray) -> None:
+        """The generator's (and its average's) posture prior (n_styles, n_out), normalised units."""
+        value = torch.as_tensor(np.asarray(prior, np.float32), device=self.device)
+        for g in (self.gen, self.ema):
+            if g is not None:
+                g.posture_prior.copy_(value)
+
+    @property
+    def published(self) -> Generator:
+        """The generator a model file holds: the weight average when ``ema_decay`` > 0, else G itself."""
+        return self.gen if self.ema is None else self.ema
+
+    @torch.no_grad()
+    def _update_ema(self) -> None:
+        if self.ema is None:
+            return
+        for avg, p in zip(self.ema.parameters(), self.gen.parameters(), strict=True):
+            avg.lerp_(p, 1.0 - self.ema_decay)
+
     def state_dict(self) -> dict:
-        return {"generator": self.gen.state_dict(), "discriminator": self.disc.state_dict(),
-                "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
-                "sched_g": self.sched_g.state_dict()}  # fmt: skip
+        state = {"generator": self.gen.state_dict(), "discriminator": self.disc.state_dict(),
+                 "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict(),
+                 "sched_g": self.sched_g.state_dict()}  # fmt: skip
+        if self.ema is not None:
+            state["ema"] = self.ema.state_dict()
+        return state
 
     def load_state_dict(self, state: dict) -> None:
+        if self.ema is not None:
+            self.ema.load_state_dict(state["ema"])
         self.gen.load_state_dict(state["generator"])
         self.disc.load_state_dict(state["discriminator"])
         self.opt_g.load_state_dict(state["opt_g"])
@@ -153,6 +183,7 @@ class GanTrainer:
         self.opt_g.zero_grad(set_to_none=True)
         g_loss.backward()
         self.opt_g.step()
+        self._update_ema()
         return {"d_loss": d_loss.item(), "d_adv": d_adv.item(), "gp": gp.item(),
                 "w_dist": (s_real.mean() - s_fake.mean()).item(), "g_loss": g_loss.item(),
                 "g_adv": terms["adversarial"].item(), **{k: terms[k].item() for k in terms if k != "adversarial"},
@@ -191,6 +222,12 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
                          pairing=str(gc["pairing"]), pairing_k=int(gc["pairing_k"]))  # fmt: skip
     n_steps = total_steps(gc, batches.steps_per_epoch)
     trainer = GanTrainer(cfg, len(targets), trained_refine.refine, train.mean, train.std, dev)
+    prior = window_posture_offsets(train.windows.cpu().numpy(), train.styles, neutral, targets,
+                                   trainer.gen_config.posture_prior, int(gc["pairing_k"]),
+                                   raw=train.windows.cpu().numpy() * train.std + train.mean)  # fmt: skip
+    if trainer.gen.n_out != prior.shape[1]:  # G predicts the root too (keep_root off): no prior on the root
+        prior = np.concatenate([prior, np.zeros((len(targets), trainer.gen.n_out - prior.shape[1]))], axis=1)
+    trainer.set_posture_prior(prior)
 
     def step(k: int) -> dict:
         t0 = time.perf_counter()
@@ -224,6 +261,6 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
         "steps": n_steps, "device": str(dev),
         "stats_path": str(stats_path), "refine_path": str(refine_path), "style_counts": counts,
     }  # fmt: skip
-    save_trained(out_path, trainer.gen.cpu().eval(), trainer.refine.cpu(), ck.json_roundtrip(meta))
+    save_trained(out_path, trainer.published.cpu().eval(), trainer.refine.cpu(), ck.json_roundtrip(meta))
     publish(run, log_path, curve_path, CURVE_COLUMNS, f"Res-LGAN {variant} ({gc['adversarial']}, {dev})")
     return out_path

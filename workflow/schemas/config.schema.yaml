@@ -16,7 +16,7 @@ properties:
   variants:
     type: array
     minItems: 1
-    items: {enum: [full, no_recon, no_refine, baseline, no_keep_root, no_pose_d, no_pairing, no_feet, no_smooth]}
+    items: {enum: [full, no_recon, no_refine, baseline, no_keep_root, no_pose_d, no_pairing, no_feet, no_smooth, no_prior, no_ema]}
   source: {enum: [cmu, bvh_dir, synthetic]}
   download:
     type: object
@@ -111,6 +111,7 @@ properties:
           transfer_layers: {type: integer}
           output_init_scale: {type: number}
           keep_root: {type: boolean}
+          posture_prior: {enum: [none, speed, plain]}
       discriminator:
         type: object
         additionalProperties: false
@@ -146,6 +147,7 @@ properties:
           pairing:
             enum: [random, speed]
           pairing_k: {type: integer}
+          ema_decay: {type: number, minimum: 0, exclusiveMaximum: 1}
           adversarial_on:
             enum: [raw, output]
           weights:

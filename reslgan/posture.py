@@ -1,0 +1,84 @@
+"""A style's posture: its mean local-pose offset from neutral motion moving at the same speed.
+
+Why: old and tired walks differ from neutral ones mostly by a large, sustained change of posture (trunk,
+head, arms, knee bend), not by how the pose moves. A generator that starts near the identity and is held
+back by the terms that keep its change small and slow (low-pass, change acceleration, small output init)
+barely grows such a change from the adversarial signal alone. The offset measured here is that change,
+read off the training data; the generator starts from it (``Generator.posture_prior``) and refines it, and
+the evaluation's ``offset`` baseline applies it alone.
+
+Two ways to measure it: ``speed`` pairs every neutral window with the ``k`` windows of the style whose root
+moves most like it (the windows D compares G's output of that input with, ``gan.pairing: speed``), so the
+offset is what the style looks like at the input's speed; ``plain`` is the difference of the two means.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from reslgan.features import N_POSE, ROOT
+
+#: How the offset is measured (the module docstring); ``none`` is no prior (a zero offset).
+POSTURE_PRIORS = ("none", "speed", "plain")
+
+
+def root_descriptors(windows: np.ndarray) -> np.ndarray:
+    """Per window (N, 3) of unnormalised features (N, W, 66): mean forward speed (m/s), mean |sideways| speed
+    (m/s), mean |turning rate| (rad/s): how the root moves, what a speed pairing matches."""
+    root = np.asarray(windows[..., ROOT], dtype=np.float64)
+    return np.stack([root[..., 1].mean(1), np.abs(root[..., 2]).mean(1), np.abs(root[..., 0]).mean(1)], axis=1)
+
+
+def nearest_in_pool(queries: np.ndarray, pool: np.ndarray, k: int) -> np.ndarray:
+    """(Q, min(k, P)) indices into ``pool`` of each query's nearest rows (descriptors scaled by the pool's spread)."""
+    scale = np.maximum(pool.std(axis=0), 1e-3)
+    d = (((queries[:, None, :] - pool[None, :, :]) / scale) ** 2).sum(-1)
+    k = min(int(k), len(pool))
+    return np.argsort(d, axis=1, kind="stable")[:, :k]
+
+
+def posture_offsets(
+    pose_means: np.ndarray, descriptors: np.ndarray, styles: np.ndarray, neutral: str, targets: Sequence[str],
+    mode: str = "speed", k: int = 16,
+) -> np.ndarray:  # fmt: skip
+    """(len(targets), C) offset of each target style's mean pose from the neutral one's.
+
+    ``pose_means`` (N, C): each window's mean pose (any units: normalised in, normalised out); ``descriptors``
+    (N, D): each window's root motion (``root_descriptors``); ``styles`` (N,) labels. ``mode``: ``speed``,
+    ``plain`` or ``none`` (zeros), see the module docstring.
+    """
+    if mode not in POSTURE_PRIORS:
+        raise ValueError(f"unknown posture prior {mode!r}; choose one of {', '.join(POSTURE_PRIORS)}")
+    pose_means = np.asarray(pose_means, dtype=np.float64)
+    styles = np.asarray(styles)
+    out = np.zeros((len(targets), pose_means.shape[1]))
+    if mode == "none":
+        return out
+    neutral_idx = np.flatnonzero(styles == neutral)
+    if len(neutral_idx) == 0:
+        raise ValueError(f"no windows of the neutral style {neutral!r} to measure posture offsets from")
+    for s, style in enumerate(targets):
+        pool = np.flatnonzero(styles == style)
+        if len(pool) == 0:
+            raise ValueError(f"no windows of style {style!r} to measure its posture offset")
+        if mode == "plain":
+            out[s] = pose_means[pool].mean(0) - pose_means[neutral_idx].mean(0)
+        else:
+            near = pool[nearest_in_pool(descriptors[neutral_idx], descriptors[pool], k)]  # (Nn, k)
+            out[s] = (pose_means[near].mean(1) - pose_means[neutral_idx]).mean(0)
+    return out
+
+
+def window_posture_offsets(
+    windows: np.ndarray, styles: np.ndarray, neutral: str, targets: Sequence[str], mode: str = "speed",
+    k: int = 16, raw: np.ndarray | None = None,
+) -> np.ndarray:  # fmt: skip
+    """``posture_offsets`` of windows (N, W, 66): (len(targets), 63) in the units of ``windows``.
+
+    ``raw``: the same windows unnormalised, for the root descriptors (default: ``windows`` itself).
+    """
+    windows = np.asarray(windows)
+    descriptors = root_descriptors(windows if raw is None else raw)
+    return posture_offsets(windows[..., :N_POSE].mean(1), descriptors, styles, neutral, targets, mode, k)
