@@ -73,3 +73,66 @@ def workflow_copy(tmp_path: Path) -> Path:
     for name in ("workflow", "config"):
         shutil.copytree(REPO / name, work / name, ignore=shutil.ignore_patterns("__pycache__"))
     return work
+
+
+# ------------------------------------------------------------------------------ a tiny evaluation (shared)
+
+EVAL_FPS = 30.0
+
+
+def _tiny_data(root: Path) -> tuple[Path, list[Path]]:
+    """Procedural CMU-skeleton walks and runs in three styles, retargeted like the data stage, in shards."""
+    from reslgan import features, retarget, synthetic
+    from reslgan.clips import Clip, write_store
+    from reslgan.shards import write_shards
+
+    clips = []
+    for style in ("neutral", "tired", "zombie"):
+        for action in ("walk", "run"):
+            for k in range(3):
+                seed = 100 * k + len(clips)
+                motion = synthetic.generate_clip(style, action, seed, 4.0, subject=f"s{k % 2}")
+                p = retarget.retarget(retarget.drop_tpose_frame(motion), fps=EVAL_FPS).positions
+                labels = {"source": f"{style}_{action}_{k}.bvh", "subject": f"s{k % 2}", "action": action,
+                          "style": style, "family": "cmu_mb2010_31j"}  # fmt: skip
+                clips.append(Clip(f"{style}_{action}_{k}", features.encode(p, EVAL_FPS), p,
+                                  features.foot_contacts(p, EVAL_FPS), features.root_start(p, EVAL_FPS), EVAL_FPS,
+                                  labels))  # fmt: skip
+    store = root / "store.h5"
+    write_store(clips, store)
+    write_shards([store], root / "shards", window=40, stride=20, val_fraction=0.2, test_fraction=0.3, seed=0)
+    return root / "shards", [store]
+
+
+@pytest.fixture(scope="session")
+def evaluated(tmp_path_factory) -> Path:
+    """One whole evaluation (ci-sized refine net and three GANs on synthetic clips), shared by the report tests."""
+    import torch
+
+    pytest.importorskip("reslgan.baselines")
+    from reslgan.evaluate.run import evaluate
+    from reslgan.train.gan import train_gan
+    from reslgan.train.refine import pretrain_refine
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny models gain nothing from two threads, and lose a lot on a busy machine
+    try:
+        root = tmp_path_factory.mktemp("eval")
+        shards, stores = _tiny_data(root)
+        index, stats = shards / "index.parquet", shards / "stats.npz"
+        base = {"preset": "ci", "fps": EVAL_FPS}
+        refine = pretrain_refine(index, stats, root / "models" / "refine.pt", root / "models" / "refine.log.csv",
+                                 root / "models" / "refine_curve.png", base, seed=0, device="cpu")  # fmt: skip
+        models = {}
+        for variant in ("full", "no_recon", "no_refine"):
+            out = root / "models" / f"gan_{variant}.pt"
+            models[variant] = train_gan(index, stats, refine, out, out.with_name(f"gan_{variant}.log.csv"),
+                                        out.with_name(f"gan_{variant}_curve.png"), base,
+                                        variant, seed=0, device="cpu")  # fmt: skip
+        cfg = {"gram_iterations": 5, "gram_max_clips": 1, "classifier_epochs": 3, "classifier_steps_per_epoch": 15,
+               "sample_gif_methods": ["reslgan"], "sample_gif_styles": 1, "gif_seconds": 1.0,
+               "device": "cpu"}  # fmt: skip
+        return evaluate(index, stats, stores, models, refine, root / "eval", cfg, seed=0,
+                        full_config={"evaluate": cfg, "note": "test"}, progress=False)  # fmt: skip
+    finally:
+        torch.set_num_threads(before)

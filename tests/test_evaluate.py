@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from reslgan.evaluate.classifiers import MotionClassifier, load_classifier, save_classifier, train_classifier
-from reslgan.evaluate.report import Report, format_value, markdown_table
+from reslgan.evaluate.report import EvaluationSummary, format_value, markdown_table, render_report
 
 FPS = 30.0
 
@@ -80,61 +80,13 @@ def test_tables_format_numbers() -> None:
     assert format_value(np.int64(3)) == "3" and format_value(np.bool_(True)) == "True"
     table = markdown_table([{"a": 1, "b": "x|y"}], ["a", "b"])
     assert table.splitlines() == ["| a | b |", "|---|---|", "| 1 | x\\|y |"]
-    rep = Report("t <1>")
-    rep.warning("low & bad")
-    assert "t &lt;1&gt;" in rep.render() and "low &amp; bad" in rep.render()
+    env = {"device": "cpu", "cpu_threads": 1, "torch": "x", "python": "3", "total_s": 1.0}
+    summary = EvaluationSummary([], [], {}, "t <1>", ["old"], [], 60.0, [], env, 0.0, 0.0, ["low & bad"])
+    page = render_report(summary, figures=[], gifs=[], data_counts=[], configs=[])  # the template escapes text
+    assert "t &lt;1&gt;" in page and "low &amp; bad" in page and "t <1>" not in page
 
 
 # ------------------------------------------------------------------------------------------------ end to end
-
-
-def _tiny_data(root: Path) -> tuple[Path, list[Path]]:
-    """Procedural CMU-skeleton walks and runs in three styles, retargeted like the data stage, in shards."""
-    from reslgan import features, retarget, synthetic
-    from reslgan.clips import Clip, write_store
-    from reslgan.shards import write_shards
-
-    clips = []
-    for style in ("neutral", "tired", "zombie"):
-        for action in ("walk", "run"):
-            for k in range(3):
-                seed = 100 * k + len(clips)
-                motion = synthetic.generate_clip(style, action, seed, 4.0, subject=f"s{k % 2}")
-                p = retarget.retarget(retarget.drop_tpose_frame(motion), fps=FPS).positions
-                labels = {"source": f"{style}_{action}_{k}.bvh", "subject": f"s{k % 2}", "action": action,
-                          "style": style, "family": "cmu_mb2010_31j"}  # fmt: skip
-                clips.append(Clip(f"{style}_{action}_{k}", features.encode(p, FPS), p, features.foot_contacts(p, FPS),
-                                  features.root_start(p, FPS), FPS, labels))  # fmt: skip
-    store = root / "store.h5"
-    write_store(clips, store)
-    write_shards([store], root / "shards", window=40, stride=20, val_fraction=0.2, test_fraction=0.3, seed=0)
-    return root / "shards", [store]
-
-
-@pytest.fixture(scope="module")
-def evaluated(tmp_path_factory) -> Path:
-    pytest.importorskip("reslgan.baselines")
-    from reslgan.evaluate.run import evaluate
-    from reslgan.train.gan import train_gan
-    from reslgan.train.refine import pretrain_refine
-
-    root = tmp_path_factory.mktemp("eval")
-    shards, stores = _tiny_data(root)
-    index, stats = shards / "index.parquet", shards / "stats.npz"
-    base = {"preset": "ci", "fps": FPS}
-    refine = pretrain_refine(index, stats, root / "models" / "refine.pt", root / "models" / "refine.log.csv",
-                             root / "models" / "refine_curve.png", base, seed=0,
-                             device="cpu")  # fmt: skip
-    models = {}
-    for variant in ("full", "no_recon", "no_refine"):
-        out = root / "models" / f"gan_{variant}.pt"
-        models[variant] = train_gan(index, stats, refine, out, out.with_name(f"gan_{variant}.log.csv"),
-                                    out.with_name(f"gan_{variant}_curve.png"), base,
-                                    variant, seed=0, device="cpu")  # fmt: skip
-    cfg = {"gram_iterations": 5, "gram_max_clips": 1, "classifier_epochs": 3, "classifier_steps_per_epoch": 15,
-           "sample_gif_methods": ["reslgan"], "sample_gif_styles": 1, "gif_seconds": 1.0, "device": "cpu"}  # fmt: skip
-    return evaluate(index, stats, stores, models, refine, root / "eval", cfg, seed=0,
-                    full_config={"evaluate": cfg, "note": "test"}, progress=False)  # fmt: skip
 
 
 def test_evaluate_writes_every_output(evaluated: Path) -> None:

@@ -151,7 +151,7 @@ def read_headline(eval_dir: Path) -> list[dict]:
 def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_md: Path, table_csv: Path) -> None:
     """The headline numbers of several training seeds' evaluations: mean and 95 % interval, as Markdown and CSV."""
     from reslgan.atomic import write_text
-    from reslgan.evaluate.report import csv_text, markdown_table
+    from reslgan.evaluate.report import csv_text, markdown_table, verdict_markdown
 
     if len(eval_dirs) != len(seeds):
         raise ValueError(f"{len(eval_dirs)} evaluation folders for {len(seeds)} seeds")
@@ -163,7 +163,9 @@ def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_
     text = [f"# Headline over training seeds {', '.join(str(s) for s in seeds)}", "",
             "Mean ± half-width of the 95 % t-interval over the seeds' evaluations (same data split, same inputs; "
             "each seed retrains the refine net and every GAN variant).", "",
-            markdown_table(shown, ["method", "group", "seeds", *HEADLINE_COLUMNS[3:]])]  # fmt: skip
+            markdown_table(shown, ["method", "group", "seeds", *HEADLINE_COLUMNS[3:]]),
+            *verdict_markdown({(r["method"], r["group"]): r for r in rows}, [r["method"] for r in rows],
+                              "means over the seeds")]  # fmt: skip
     write_text(summary_md, "\n".join(text))
 
 

@@ -226,3 +226,45 @@ def training_curves(path: Path, logs: Mapping[str, Path]) -> Path:
     fig.suptitle("training curves", fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def style_bars(
+    path: Path,
+    rows: Sequence[Mapping[str, object]],
+    method: str,
+    metrics: Sequence[tuple[str, str]],
+    goal_lines: Mapping[str, float] | None = None,
+    title: str = "",
+) -> Path:
+    """One panel per metric (column, label), one bar per target style, for one method (its per-style rows).
+
+    Where a style falls short is what a per-method mean hides (one style unrecognised pulls SRA down);
+    ``goal_lines`` (column -> value) draws each goal as a dashed line. Shares (0..1) are drawn as %.
+    """
+    styles = [str(r["style"]) for r in rows if r["method"] == method and r["style"] != "all"]
+    by_style = {str(r["style"]): r for r in rows if r["method"] == method}
+    if not styles:
+        raise ValueError(f"style_bars: no per-style rows of method {method!r}")
+    fig = Figure(figsize=(min(11.0, 1.6 + 0.5 * len(styles) * len(metrics) + 1.2 * len(metrics)), 2.8))
+    axes = fig.subplots(1, len(metrics), squeeze=False)[0]
+    for k, (ax, (column, label)) in enumerate(zip(axes, metrics, strict=True)):
+        values = [100.0 * _num(by_style[s].get(column)) for s in styles]
+        x = np.arange(len(styles))
+        ax.bar(x, [0.0 if math.isnan(v) else v for v in values], color=f"C{k}")
+        for xi, v in zip(x, values, strict=True):
+            ax.text(xi, 0.0 if math.isnan(v) else v, "n/a" if math.isnan(v) else f"{v:.0f}", ha="center",
+                    va="bottom", fontsize=7)  # fmt: skip
+        goal = (goal_lines or {}).get(column)
+        if goal is not None:
+            ax.axhline(100.0 * goal, color="#444444", ls="--", lw=1.0, label=f"goal {100 * goal:.0f} %")
+            ax.legend(fontsize=7, loc="lower right")
+        ax.set_ylim(0, 112)
+        ax.set_xticks(x)
+        ax.set_xticklabels(styles, rotation=30 if len(styles) > 4 else 0, ha="right" if len(styles) > 4 else "center",
+                           fontsize=7)  # fmt: skip
+        ax.set_title(label, fontsize=8)
+        ax.set_ylabel("%", fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+    fig.suptitle(title or f"{method}: per target style", fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)

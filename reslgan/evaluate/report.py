@@ -1,14 +1,18 @@
-"""Tables (Markdown, CSV, HTML) and the one-file HTML report of an evaluation run.
+"""Tables (Markdown, CSV, HTML cells) and the one-file HTML report of an evaluation run.
 
-The report is a single self-contained page: figures and sample GIFs are embedded as base64 data
-URIs, so it can be mailed or archived without the folder beside it.
+The report is rendered from a Jinja2 template (``templates/report.html.j2``) in the order a person reads it:
+the verdict against the goals table (``goals.yaml``), the motion itself (input beside output for one walk, a
+canvas player of the joint positions), per-style bars and the content figures, then the tables rounded with
+units (wide ones folded), and the judges' accuracy last. It is self-contained: figures and GIFs are data
+URIs and the player's positions are inline JSON, so the page can be mailed or archived without its folder.
+Sections other stages add (a per-style table, a strength curve ...) come in as data (``ExtraTable``,
+figures), so a new section needs no template change.
 """
 
 from __future__ import annotations
 
 import base64
 import csv
-import html
 import io
 import json
 import math
@@ -16,29 +20,21 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import jinja2
 import numpy as np
 import yaml
 
 from reslgan.atomic import write_text
+from reslgan.evaluate import goals as goals_table
 from reslgan.evaluate.aggregate import HEADLINE_COLUMNS
+from reslgan.skeleton import CANONICAL
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
-
-_CSS = """
-body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1200px;
-       color: #222; padding: 0 1em; }
-h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; } h3 { margin-top: 1.4em; }
-table { border-collapse: collapse; font-size: 0.82em; margin: 0.6em 0 1.2em; }
-th, td { border: 1px solid #ddd; padding: 3px 7px; text-align: right; }
-th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
-.warning { background: #fde2e1; border: 2px solid #c0392b; color: #7b1d14; padding: 0.8em 1em; font-weight: bold;
-           margin: 1em 0; }
-.note { background: #fff7dd; border-left: 4px solid #e0b000; padding: 0.5em 1em; margin: 0.6em 0; }
-figure { display: inline-block; margin: 0.5em; vertical-align: top; }
-figure img { max-width: 100%; border: 1px solid #eee; }
-figcaption { font-size: 0.8em; color: #555; }
-pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.8em; }
-"""
+#: The model the verdict speaks for, and the action groups it is given for.
+DEFAULT_METHOD = "reslgan"
+VERDICT_GROUPS = ("walk+turn", "run")
+#: Joints whose contact the player marks: the contact columns (LeftFoot, LeftToeBase, RightFoot, RightToeBase).
+CONTACT_JOINTS = ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")
 
 
 def format_value(value: object, digits: int = 4) -> str:
@@ -79,14 +75,6 @@ def csv_text(rows: Sequence[Mapping[str, object]], columns: Sequence[str]) -> st
     return buf.getvalue()
 
 
-def html_table(rows: Sequence[Mapping[str, object]], columns: Sequence[str]) -> str:
-    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(format_value(r.get(c)))}</td>" for c in columns) + "</tr>" for r in rows
-    )
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-
 def data_uri(path: Path) -> str:
     """The file as a ``data:`` URI (PNG, GIF or JPEG)."""
     path = Path(path)
@@ -96,46 +84,81 @@ def data_uri(path: Path) -> str:
     return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
+# ------------------------------------------------------------------------------ numbers with units
+
+#: How a column is shown: (header, unit). Units: "%" a share (× 100), "cm" metres (× 100), "m" metres, "x" a
+#: ratio, "" or another unit shown after the number. Columns not listed show their own name, numbers to 3 digits.
+COLUMN_UNITS: dict[str, tuple[str, str]] = {
+    "SRA": ("SRA", "%"), "SRA_pose": ("SRA, pose only", "%"), "CRA": ("CRA", "%"), "FMD": ("FMD", ""),
+    "traj_err_m": ("path error", "cm"), "traj_end_err_m": ("path end error / 4 s", "cm"),
+    "fwd_vel_err": ("fwd vel. error", "m/s"), "side_vel_err": ("side vel. error", "m/s"),
+    "turn_vel_err": ("turn vel. error", "rad/s"), "joint_vel_err": ("joint vel. error", "m/s"),
+    "jitter": ("jitter", "m/s²"), "jitter_input": ("jitter, input", "m/s²"), "jitter_real": ("jitter, real", "m/s²"),
+    "jitter_ratio": ("jitter / input's", "x"), "skating_ratio": ("skating", "%"),
+    "skating_before_fix": ("skating before fix", "%"), "skating_input": ("skating, input", "%"),
+    "skating_real": ("skating, real", "%"), "slide_speed_mps": ("slide speed", "m/s"),
+    "raw_bone_err_max": ("bone err. raw, max", "m"), "raw_bone_err_mean": ("bone err. raw, mean", "m"),
+    "export_bone_err_max": ("bone err. exported", "m"), "export_dev_max_m": ("export deviation", "m"),
+    "spectral_dist": ("spectral dist.", "m"), "gram_dist": ("Gram dist.", ""), "ms": ("time", "ms"),
+    "ms_per_clip": ("time per clip", "ms"), "frames_per_s": ("frames/s", ""), "accuracy": ("accuracy", "%"),
+}  # fmt: skip
+
+
+def significant(value: float, digits: int = 3) -> str:
+    """``value`` to ``digits`` significant figures without exponent between 1e-4 and 1e5 (e.g. 1751, 0.335)."""
+    if value == 0:
+        return "0"
+    if abs(value) >= 10 ** (digits - 1) and abs(value) < 1e5:
+        return f"{value:.0f}"
+    return f"{value:.{digits}g}".replace("e-0", "e-").replace("e+0", "e+")
+
+
+def quantity(value: object, unit: str = "") -> str:
+    """A number as a person reads it: shares as %, metres as cm where asked, 3 significant figures, NaN as n/a."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        return "" if value is None else str(value)
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    v = float(value)
+    if math.isnan(v):
+        return "n/a"
+    if unit == "%":
+        return f"{100 * v:.1f} %" if abs(100 * v) < 100 else f"{100 * v:.0f} %"
+    if unit == "cm":
+        return f"{significant(100 * v)} cm"
+    if unit == "x":
+        return f"{significant(v)} ×"
+    return significant(v) + (f" {unit}" if unit else "")
+
+
 @dataclass
-class Report:
-    """An HTML page built block by block, then written atomically with ``write``."""
+class Table:
+    """A table as the template shows it: headers and formatted cells (numbers right-aligned)."""
 
     title: str
-    blocks: list[str] = field(default_factory=list)
+    headers: list[str]
+    cells: list[list[str]]
+    note: str = ""
+    folded: bool = False
 
-    def heading(self, text: str, level: int = 2) -> None:
-        self.blocks.append(f"<h{level}>{html.escape(text)}</h{level}>")
+    @property
+    def wide(self) -> bool:
+        return len(self.headers) > 9
 
-    def text(self, text: str) -> None:
-        self.blocks.append(f"<p>{html.escape(text)}</p>")
 
-    def note(self, text: str) -> None:
-        self.blocks.append(f'<div class="note">{html.escape(text)}</div>')
-
-    def warning(self, text: str) -> None:
-        self.blocks.append(f'<div class="warning">⚠ {html.escape(text)}</div>')
-
-    def table(self, rows: Sequence[Mapping[str, object]], columns: Sequence[str]) -> None:
-        self.blocks.append(html_table(rows, columns))
-
-    def pre(self, text: str) -> None:
-        self.blocks.append(f"<pre>{html.escape(text)}</pre>")
-
-    def image(self, path: Path, caption: str = "", width: int | None = None) -> None:
-        style = f' style="max-width:{width}px"' if width else ""
-        cap = f"<figcaption>{html.escape(caption)}</figcaption>" if caption else ""
-        self.blocks.append(f'<figure{style}><img src="{data_uri(path)}" alt="{html.escape(caption)}">{cap}</figure>')
-
-    def render(self) -> str:
-        return (
-            '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-            f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
-            f"<h1>{html.escape(self.title)}</h1>\n" + "\n".join(self.blocks) + "\n</body></html>\n"
-        )
-
-    def write(self, path: Path) -> Path:
-        write_text(path, self.render())
-        return Path(path)
+def table(title: str, rows: Sequence[Mapping[str, object]], columns: Sequence[str], *, note: str = "",
+          folded: bool | None = None) -> Table:  # fmt: skip
+    """Rows shown with units (``COLUMN_UNITS``); wide tables are folded unless ``folded`` says otherwise."""
+    headers, units = [], []
+    for c in columns:
+        label, unit = COLUMN_UNITS.get(c, (c, ""))
+        units.append(unit)
+        shown = {"%": "%", "x": "×", "": ""}.get(unit, unit)
+        headers.append(f"{label} ({shown})" if shown and unit != "x" else label)
+    cells = [[quantity(r.get(c), u) for c, u in zip(columns, units, strict=True)] for r in rows]
+    out = Table(title, headers, cells, note)
+    out.folded = out.wide if folded is None else folded
+    return out
 
 
 # ------------------------------------------------------------------------------ the evaluation's summary and page
@@ -191,6 +214,43 @@ class EvaluationSummary:
     min_style_accuracy: float = 0.8
 
 
+@dataclass
+class MotionSample:
+    """One input clip and its outputs per target style (world positions, metres), for the report's player."""
+
+    clip: str
+    method: str
+    fps: float
+    input: np.ndarray  # (T, 21, 3)
+    contacts: np.ndarray  # (T, 4) the input's: LeftFoot, LeftToeBase, RightFoot, RightToeBase
+    outputs: dict[str, np.ndarray] = field(default_factory=dict)  # style -> (T, 21, 3)
+
+    def player_data(self, max_fps: float = 30.0, max_seconds: float = 12.0) -> dict:
+        """Plain data for the page's player: positions in integer millimetres, at most ``max_fps``."""
+        step = max(1, round(self.fps / max_fps))
+        n = min(len(self.input), int(round(max_seconds * self.fps)))
+
+        def mm(p: np.ndarray) -> list[int]:
+            return np.rint(np.asarray(p, np.float64)[:n:step] * 1000.0).astype(np.int64).reshape(-1).tolist()
+
+        return {"clip": self.clip, "method": self.method, "fps": self.fps / step, "joints": len(CANONICAL.names),
+                "parents": [int(p) for p in CANONICAL.parents], "names": list(CANONICAL.names),
+                "left": [j for j, name in enumerate(CANONICAL.names) if name.startswith("Left")],
+                "contact_joints": [CANONICAL.index(j) for j in CONTACT_JOINTS],
+                "contacts": (np.asarray(self.contacts)[:n:step] > 0.5).astype(np.int64).tolist(),
+                "input": mm(self.input), "outputs": {s: mm(p) for s, p in self.outputs.items()}}  # fmt: skip
+
+
+@dataclass
+class ExtraTable:
+    """A section added by another stage: rows and the columns to show (units from ``COLUMN_UNITS``)."""
+
+    title: str
+    rows: Sequence[Mapping[str, object]]
+    columns: Sequence[str]
+    note: str = ""
+
+
 def accuracy_lines(summary: EvaluationSummary) -> tuple[list[str], list[str]]:
     """Markdown lines about the classifiers, and the warnings to show loudly."""
     lines, warnings = [], []
@@ -222,12 +282,79 @@ def per_class_rows(accuracy: Mapping[str, dict]) -> list[dict]:
     return rows
 
 
+def group_rows(summary_rows: Sequence[Mapping], headline: Sequence[Mapping]) -> dict[tuple[str, str], dict]:
+    """(method, group) -> that method's summary row over the target styles, with its headline row over it."""
+    out: dict[tuple[str, str], dict] = {}
+    for r in summary_rows:
+        if r["style"] == "all":
+            out[(str(r["method"]), str(r["group"]))] = dict(r)
+    for r in headline:
+        out.setdefault((str(r["method"]), str(r["group"])), {}).update(r)
+    return out
+
+
+def verdict_method(methods: Sequence[str]) -> str | None:
+    """The model the verdict speaks for: ``reslgan``, else the first evaluated method (None: no methods)."""
+    return DEFAULT_METHOD if DEFAULT_METHOD in methods else (methods[0] if methods else None)
+
+
+@dataclass
+class VerdictLine:
+    label: str
+    goal: str
+    cells: list[tuple[str, str]]  # per group: (value, "met" | "not met" | "n/a")
+
+
+def verdict_lines(rows: Mapping[tuple[str, str], Mapping], method: str, groups: Sequence[str] = VERDICT_GROUPS,
+                  goals: Sequence[goals_table.Goal] | None = None) -> list[VerdictLine]:  # fmt: skip
+    """One line per goal of the goals table: ``method``'s value per group, and whether it meets the goal."""
+    goals = goals_table.load_goals() if goals is None else goals
+    out = []
+    for goal, per_group in zip(goals, goals_table.verdicts(goals, rows, method, groups), strict=True):
+        cells = []
+        for g in groups:
+            v = per_group[g]
+            state = "n/a" if v.met is None else ("met" if v.met else "not met")
+            shown = quantity(v.value, goal.unit)
+            if goal.reference is not None and math.isfinite(v.target):
+                shown += f" (goal {quantity(v.target, goal.unit)})"
+            cells.append((shown, state))
+        out.append(VerdictLine(goal.label, goal.goal, cells))
+    return out
+
+
+def verdict_sentence(lines: Sequence[VerdictLine], method: str, groups: Sequence[str] = VERDICT_GROUPS) -> str:
+    """"reslgan meets 6 of 8 measured goals on walk+turn and 5 of 8 on run; not met: ..." (``verdict_lines``)."""
+    parts, missed = [], []
+    for k, g in enumerate(groups):
+        measured = [line.cells[k][1] for line in lines if line.cells[k][1] != "n/a"]
+        parts.append(f"{sum(s == 'met' for s in measured)} of {len(measured)}" + (" measured goals" if not k else "")
+                     + f" on {g}")  # fmt: skip
+        missed += [f"{line.label} ({g})" for line in lines if line.cells[k][1] == "not met"]
+    text = f"{method} meets " + " and ".join(parts)
+    return text + (f"; not met: {', '.join(missed)}." if missed else "; every measured goal is met.")
+
+
+def verdict_markdown(rows: Mapping[tuple[str, str], Mapping], methods: Sequence[str], what: str) -> list[str]:
+    """Markdown lines of the verdict (heading, sentence, one table row per goal); none without a method."""
+    method = verdict_method(list(dict.fromkeys(methods)))
+    if method is None or not any(m == method for m, _ in rows):
+        return []
+    lines = verdict_lines(rows, method)
+    table_rows = [{"goal": line.label, "target": line.goal,
+                   **{g: f"{v} ({s})" for g, (v, s) in zip(VERDICT_GROUPS, line.cells, strict=True)}}
+                  for line in lines]  # fmt: skip
+    return [f"## Verdict: {method} ({what}; goals: reslgan/evaluate/goals.yaml)", "", verdict_sentence(lines, method),
+            "", markdown_table(table_rows, ["goal", "target", *VERDICT_GROUPS]), ""]  # fmt: skip
+
+
 def summary_markdown(summary: EvaluationSummary) -> str:
-    """summary.md: classifier accuracies first (with the warning), then the tables, timing and export check."""
+    """summary.md: the verdict and the classifier accuracies first (with the warning), then the tables."""
     acc_lines, warnings = accuracy_lines(summary)
     env = summary.env
     out = ["# reslgan evaluation summary", ""]
     out += [f"> **WARNING: {w}**" for w in warnings] + ([""] if warnings else [])
+    out += verdict_markdown(group_rows(summary.rows, summary.headline), summary.methods, "this run")
     out += ["## Classifiers (real test windows)", "", *acc_lines, ""]
     out += [f"Inputs: {summary.inputs}; target styles: {', '.join(summary.styles)}; methods: "
             f"{', '.join(summary.methods)}; {summary.fps:g} fps.", ""]  # fmt: skip
@@ -248,6 +375,79 @@ def summary_markdown(summary: EvaluationSummary) -> str:
     return "\n".join(out)
 
 
+#: Figures the report shows up front (per-style bars, then the content figures, Fig. 8); by file-name prefix.
+_STYLE_FIGURES = ("style_bars",)
+_CONTENT_FIGURES = ("fig8_",)
+
+
+def _template() -> jinja2.Template:
+    env = jinja2.Environment(loader=jinja2.PackageLoader("reslgan.evaluate", "templates"),
+                             autoescape=jinja2.select_autoescape(["html", "j2"]), undefined=jinja2.StrictUndefined,
+                             trim_blocks=True, lstrip_blocks=True)  # fmt: skip
+    return env.get_template("report.html.j2")
+
+
+def render_report(
+    summary: EvaluationSummary,
+    *,
+    figures: Sequence[tuple[Path, str]],
+    gifs: Sequence[tuple[Path, str]],
+    data_counts: Sequence[Mapping[str, object]],
+    configs: Sequence[tuple[str, object]],
+    motion: MotionSample | None = None,
+    extra_tables: Sequence[ExtraTable] = (),
+    extra_figures: Sequence[tuple[Path, str]] = (),
+    title: str = "reslgan evaluation",
+) -> str:
+    """The report page as a string (see the module docstring for its order)."""
+    acc_lines, warnings = accuracy_lines(summary)
+    method = verdict_method(summary.methods)
+    rows = group_rows(summary.rows, summary.headline)
+    lines = verdict_lines(rows, method) if method is not None and summary.headline else []
+
+    def image(p: Path, caption: str) -> dict:
+        return {"src": data_uri(Path(p)), "caption": caption}
+
+    def starts(p: Path, prefixes: Sequence[str]) -> bool:
+        return Path(p).name.startswith(tuple(prefixes))
+
+    style_figs = [image(p, c) for p, c in figures if starts(p, _STYLE_FIGURES)]
+    content_figs = [image(p, c) for p, c in figures if starts(p, _CONTENT_FIGURES)]
+    other_figs = [image(p, c) for p, c in figures if not starts(p, (*_STYLE_FIGURES, *_CONTENT_FIGURES))]
+    env = summary.env
+    tables = [
+        table("Headline", summary.headline, HEADLINE_COLUMNS, folded=False,
+              note="Means over target styles and clips, walks and turns apart from runs; skating and jitter of the "
+                   "output beside its input's and real clips'."),
+        table("Per method and action group", [r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS),
+        table("Per method × style", [r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS),
+        *(table(t.title, t.rows, t.columns, note=t.note) for t in extra_tables),
+        table("Timing", summary.timing, TIMING_COLUMNS,
+              note=f"{env['device']}, {env['cpu_threads']} CPU threads, torch {env['torch']}, python "
+                   f"{env.get('python', '?')}; whole evaluation {env.get('total_s', math.nan):.0f} s."),
+    ]  # fmt: skip
+    columns = ["style"] + [k for k in (data_counts[0] if data_counts else {}) if k != "style"]
+    return _template().render(
+        title=title, summary=summary, warnings=warnings, method=method, groups=VERDICT_GROUPS, verdict=lines,
+        sentence=verdict_sentence(lines, method) if lines else "", acc_lines=[a.strip().lstrip("- ").replace("**", "")
+                                                                              for a in acc_lines],
+        motion=_script_json(motion.player_data()) if motion is not None else None,
+        motion_info=motion, gifs=[image(p, c) for p, c in gifs], style_figs=style_figs, content_figs=content_figs,
+        extra_figs=[image(p, c) for p, c in extra_figures], other_figs=other_figs, tables=tables,
+        export=f"Max exported bone-length error {summary.export_max:.3g} m (must be ≤ 1e-6); max deviation of the "
+               f"exported FK from the decoded output {summary.deviation_max:.3g} m.",
+        legend=LEGEND, data=table("Data", data_counts, columns, folded=True),
+        configs=[(t, yaml.safe_dump(json.loads(json.dumps(c, default=str)), sort_keys=False)) for t, c in configs],
+        judges=table("Judges per class (real test windows)", per_class_rows(summary.accuracy),
+                     ("classifier", "class", "test_windows", "accuracy"), folded=False),
+    )  # fmt: skip
+
+
+def _script_json(data: object) -> str:
+    """JSON safe inside a ``<script>`` element (no ``</`` can close it early)."""
+    return json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+
+
 def write_report(
     path: Path,
     summary: EvaluationSummary,
@@ -256,50 +456,12 @@ def write_report(
     gifs: Sequence[tuple[Path, str]],
     data_counts: Sequence[Mapping[str, object]],
     configs: Sequence[tuple[str, object]],
+    motion: MotionSample | None = None,
+    extra_tables: Sequence[ExtraTable] = (),
+    extra_figures: Sequence[tuple[Path, str]] = (),
 ) -> Path:
-    """report.html: the summary's content plus figures, sample GIFs, data counts and the configuration used."""
-    rep = Report("reslgan evaluation")
-    acc_lines, warnings = accuracy_lines(summary)
-    for w in warnings:
-        rep.warning(w)
-    rep.heading("Classifiers (real test windows)")
-    for line in acc_lines:
-        rep.text(line.strip().lstrip("- ").replace("**", ""))
-    rep.table(per_class_rows(summary.accuracy), ("classifier", "class", "test_windows", "accuracy"))
-    rep.text(f"Inputs: {summary.inputs}; target styles: {', '.join(summary.styles)}; methods: "
-             f"{', '.join(summary.methods)}; {summary.fps:g} fps.")  # fmt: skip
-    for n in summary.notes:
-        rep.note(n)
-    rep.heading("Headline")
-    rep.text("Means over target styles and clips, walks and turns apart from runs; skating and jitter of the output "
-             "beside its input's and real clips'.")
-    rep.table(summary.headline, HEADLINE_COLUMNS)
-    rep.heading("Per method and action group")
-    rep.table([r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS)
-    rep.heading("Per method × style")
-    rep.table([r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS)
-    rep.text(LEGEND)
-    env = summary.env
-    rep.heading("Timing")
-    rep.text(f"{env['device']}, {env['cpu_threads']} CPU threads, torch {env['torch']}, python {env['python']}; "
-             f"whole evaluation {env['total_s']:.0f} s.")  # fmt: skip
-    rep.table(summary.timing, TIMING_COLUMNS)
-    rep.heading("Export check")
-    rep.text(f"Max exported bone-length error {summary.export_max:.3g} m (must be ≤ 1e-6); max deviation of the "
-             f"exported FK from the decoded output {summary.deviation_max:.3g} m.")  # fmt: skip
-    rep.heading("Figures")
-    for p, caption in figures:
-        rep.image(p, caption)
-    rep.heading("Samples")
-    for p, caption in gifs:
-        rep.image(p, caption, width=560)
-    if not gifs:
-        rep.text("no sample GIFs")
-    rep.heading("Data")
-    columns = ["style"] + [k for k in (data_counts[0] if data_counts else {}) if k != "style"]
-    rep.table(data_counts, columns)
-    rep.heading("Configuration")
-    for title, cfg in configs:
-        rep.heading(title, level=3)
-        rep.pre(yaml.safe_dump(json.loads(json.dumps(cfg, default=str)), sort_keys=False))
-    return rep.write(path)
+    """report.html, atomically (``render_report``); ``extra_*``: sections other stages add, shown after Fig. 8."""
+    page = render_report(summary, figures=figures, gifs=gifs, data_counts=data_counts, configs=configs, motion=motion,
+                         extra_tables=extra_tables, extra_figures=extra_figures)  # fmt: skip
+    write_text(path, page)
+    return Path(path)

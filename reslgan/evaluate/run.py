@@ -33,9 +33,11 @@ from reslgan import features as feat
 from reslgan.atomic import write_text
 from reslgan.clips import Clip
 from reslgan.evaluate import aggregate, figures, metrics
+from reslgan.evaluate.goals import load_goals
 from reslgan.evaluate.judges import train_judges
 from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_references
-from reslgan.evaluate.report import EvaluationSummary, csv_text, summary_markdown, write_report
+from reslgan.evaluate.report import EvaluationSummary, MotionSample, csv_text, summary_markdown, write_report
+from reslgan.evaluate.report import verdict_method as report_method
 from reslgan.evaluate.select import action_group, data_counts, real_clips, select_inputs
 from reslgan.models import TrainedModel, TrainedRefine, load_refine, load_trained, resolve_device, torch_threads
 from reslgan.shards import SPLITS, load_index, load_stats, load_windows
@@ -168,7 +170,7 @@ class _Evaluation:
         configs = [("evaluate (resolved)", ecfg)] + ([("workflow config", self.full_config)]
                                                      if self.full_config is not None else [])  # fmt: skip
         write_report(out_dir / "report.html", summary, figures=figure_list, gifs=gifs[: int(ecfg["report_max_gifs"])],
-                     data_counts=data_counts(index), configs=configs)  # fmt: skip
+                     data_counts=data_counts(index), configs=configs, motion=self._motion(fig_outputs))  # fmt: skip
         self.log(f"evaluation written to {out_dir} in {time.perf_counter() - t_total:.0f} s")
         return out_dir
 
@@ -282,6 +284,14 @@ class _Evaluation:
         self.fig_clip = fig_clip
         return rows, timing_rows, fig_outputs, gifs
 
+    def _motion(self, fig_outputs: Mapping[str, Mapping[str, StylizedClip]]) -> MotionSample | None:
+        """The report's player: the figure clip (a walk) and the verdict's model's output for every style."""
+        lead, clip = report_method(self.methods), self.fig_clip
+        outs = {s: np.asarray(o[lead].final) for s, o in fig_outputs.items() if lead in o}
+        if not outs:
+            return None
+        return MotionSample(clip.name, str(lead), self.fps, np.asarray(clip.positions), np.asarray(clip.contacts), outs)
+
     def _write_sample(self, clip: Clip, result: StylizedClip, method: str, style: str, gif: bool) -> Path | None:
         """samples/<method>/<style>/<clip>.bvh (the exported clip) and, with ``gif``, a GIF beside the input."""
         ecfg = self.ecfg
@@ -331,6 +341,12 @@ class _Evaluation:
                                          {"input": input_spec, **spectra}, ref.spectrum, ref.key_joints,
                                          f"Fig. 6: key-joint spectra, {style}")  # fmt: skip
             out.append((p, f"Fig. 6, {style}: key-joint Fourier magnitude (mean over clips) vs the style's exemplars"))
+        lead = report_method(self.methods)
+        if lead is not None and any(r["method"] == lead and r["style"] != "all" for r in summary_rows):
+            goal_lines = {g.column: g.threshold for g in load_goals() if g.column in ("SRA", "SRA_pose")}
+            p = figures.style_bars(fig_dir / "style_bars.png", summary_rows, lead, _STYLE_BAR_METRICS, goal_lines,
+                                   f"{lead}: style recognised per target style (all clips)")  # fmt: skip
+            out.insert(0, (p, f"{lead} per target style: SRA and pose-only SRA, the goals dashed"))
         overall = [r for r in summary_rows if r["style"] == "all" and r["group"] == "all"]
         ablation = [m for m in self.methods if m not in BASELINE_METHODS]
         if len(ablation) >= 2:
@@ -354,6 +370,9 @@ _BAR_METRICS = (
     ("traj_end_err_m", "trajectory end err. (m/4 s)"), ("jitter_ratio", "jitter / input's"),
     ("skating_ratio", "skating ratio"), ("joint_vel_err", "joint vel. err. (m/s)"),
 )  # fmt: skip
+
+
+_STYLE_BAR_METRICS = (("SRA", "SRA (style judge)"), ("SRA_pose", "SRA, pose-only judge"))
 
 
 def training_logs(models: Mapping[str, Path], refine_path: Path, configured: Mapping[str, str]) -> dict[str, Path]:

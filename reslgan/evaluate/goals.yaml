@@ -1,0 +1,70 @@
+# The goals an evaluation is judged against: one table, read by the report's verdict block
+# (reslgan.evaluate.report), the seed summary (reslgan.evaluate.aggregate.write_seed_summary) and quoted in the
+# README. Each goal compares one column of a method's per-group row (summary row and headline row together,
+# reslgan.evaluate.aggregate) with a threshold, or with a reference taken from the same group:
+#   key         short name
+#   label       what a person reads
+#   column      the metric column (aggregate.SUMMARY_COLUMNS / HEADLINE_COLUMNS)
+#   comparison  ">=" or "<="
+#   threshold   a number, or
+#   reference   {columns: [a, b], combine: max|min} (the same row's columns) or {method: M, column: c} (method M's
+#               row of the same group), times an optional factor
+#   goal        how the goal reads (the README and the tables quote it)
+#   unit        how the value is shown: "%" (a share, shown x 100), "cm" (metres, shown x 100), "m", "x", ""
+goals:
+  - key: style
+    label: style recognised (SRA)
+    column: SRA
+    comparison: ">="
+    threshold: 0.85
+    goal: "≥ 85 %"
+    unit: "%"
+  - key: style_pose
+    label: style recognised by the pose-only judge
+    column: SRA_pose
+    comparison: ">="
+    threshold: 0.80
+    goal: "≥ 80 %"
+    unit: "%"
+  - key: action
+    label: action kept (CRA)
+    column: CRA
+    comparison: ">="
+    threshold: 0.90
+    goal: "≥ 90 %"
+    unit: "%"
+  - key: fmd
+    label: distance to real clips of the style (FMD)
+    column: FMD
+    comparison: "<="
+    reference: {method: identity, column: FMD, factor: 0.25}
+    goal: "≤ 25 % of identity's"
+    unit: ""
+  - key: path
+    label: path kept (trajectory end error per 4 s)
+    column: traj_end_err_m
+    comparison: "<="
+    threshold: 0.05
+    goal: "≤ 5 cm"
+    unit: "cm"
+  - key: skating
+    label: foot skating (share of frames)
+    column: skating_ratio
+    comparison: "<="
+    reference: {columns: [skating_real, skating_input], combine: max}
+    goal: "≤ max(real clips', input's)"
+    unit: "%"
+  - key: jitter
+    label: jitter (× the input's)
+    column: jitter_ratio
+    comparison: "<="
+    threshold: 1.2
+    goal: "≤ 1.2 ×"
+    unit: "x"
+  - key: bones
+    label: exported bone-length error
+    column: export_bone_err_max
+    comparison: "<="
+    threshold: 1.0e-6
+    goal: "≤ 1e-6 m"
+    unit: "m"
