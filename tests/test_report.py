@@ -6,6 +6,7 @@ The Chromium check (``/usr/bin/chromium``, or ``RESLGAN_CHROMIUM``) skips with a
 
 from __future__ import annotations
 
+import html
 import json
 import math
 import os
@@ -84,7 +85,7 @@ def test_numbers_read_with_units() -> None:
     assert quantity(1751.23, "") == "1751" and quantity(8.4512, "m/s²") == "8.45 m/s²"
     assert quantity(1.149, "x") == "1.15 ×" and quantity(1e-15, "m") == "1e-15 m"
     assert quantity(math.nan, "%") == "n/a" and quantity(12, "%") == "12" and quantity("walk+turn") == "walk+turn"
-    assert significant(1.943e-05) == "1.94e-05" and significant(0.3005294) == "0.301"
+    assert significant(1.943e-05) == "1.94e-5" and significant(0.3005294) == "0.301"
     t = table("t", [{"method": "reslgan", "SRA": 0.7321, "traj_end_err_m": 0.0123, "jitter": 6.54}],
               ["method", "SRA", "traj_end_err_m", "jitter"])
     assert t.headers == ["method", "SRA (%)", "path end error / 4 s (cm)", "jitter (m/s²)"]
@@ -97,7 +98,7 @@ def test_report_reads_in_order(evaluated: Path) -> None:
     assert order == sorted(order)
     verdict = page[order[0] : order[1]]
     assert verdict.count("<tr><td>") == len(GOALS) and "reslgan meets " in verdict
-    assert all(g.label in verdict for g in GOALS) and ("✓ met" in verdict or "✗ not met" in verdict)
+    assert all(html.escape(g.label) in verdict for g in GOALS) and ("✓ met" in verdict or "✗ not met" in verdict)
     # the Fig. 8 of the first style and the per-style bars come before the tables
     styles = page[order[2] : order[3]]
     assert styles.count("data:image/png;base64,") >= 3 and "per target style" in styles

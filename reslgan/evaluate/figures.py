@@ -256,8 +256,9 @@ def style_bars(
                     va="bottom", fontsize=7)  # fmt: skip
         goal = (goal_lines or {}).get(column)
         if goal is not None:
-            ax.axhline(100.0 * goal, color="#444444", ls="--", lw=1.0, label=f"goal {100 * goal:.0f} %")
-            ax.legend(fontsize=7, loc="lower right")
+            ax.axhline(100.0 * goal, color="#444444", ls="--", lw=1.0)
+            ax.text(len(styles) - 0.5, 100.0 * goal, f"goal {100 * goal:.0f} %", ha="right", va="bottom", fontsize=7,
+                    color="#444444")  # fmt: skip
         ax.set_ylim(0, 112)
         ax.set_xticks(x)
         ax.set_xticklabels(styles, rotation=30 if len(styles) > 4 else 0, ha="right" if len(styles) > 4 else "center",

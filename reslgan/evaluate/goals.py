@@ -56,7 +56,7 @@ def load_goals(path: Path | None = None) -> list[Goal]:
         raise ValueError(f"{where}: expected a mapping with a 'goals' list")
     goals, fields = [], set(Goal.__dataclass_fields__)
     for k, g in enumerate(data["goals"]):
-        name = f"{where}: goal {k + 1} ({g.get('key', '?') if isinstance(g, dict) else g!r})"
+        name = f"{where}: goal {k + 1} ({g.get('key', '?') if isinstance(g, dict) else repr(g)})"
         if not isinstance(g, dict):
             raise ValueError(f"{name}: expected a mapping")
         unknown = sorted(set(g) - fields)
