@@ -6,7 +6,6 @@ The Chromium check (``/usr/bin/chromium``, or ``RESLGAN_CHROMIUM``) skips with a
 
 from __future__ import annotations
 
-import html
 import json
 import math
 import os
@@ -16,6 +15,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from markupsafe import escape  # what the template escapes text with
 
 from reslgan.evaluate import goals as goals_table
 from reslgan.evaluate.report import quantity, significant, table, verdict_lines, verdict_sentence
@@ -98,7 +98,7 @@ def test_report_reads_in_order(evaluated: Path) -> None:
     assert order == sorted(order)
     verdict = page[order[0] : order[1]]
     assert verdict.count("<tr><td>") == len(GOALS) and "reslgan meets " in verdict
-    assert all(html.escape(g.label) in verdict for g in GOALS) and ("✓ met" in verdict or "✗ not met" in verdict)
+    assert all(str(escape(g.label)) in verdict for g in GOALS) and ("✓ met" in verdict or "✗ not met" in verdict)
     # the Fig. 8 of the first style and the per-style bars come before the tables
     styles = page[order[2] : order[3]]
     assert styles.count("data:image/png;base64,") >= 3 and "per target style" in styles
