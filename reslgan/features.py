@@ -17,6 +17,10 @@ The facing direction is the average of the hip and shoulder across-vectors (left
 which is +X in the canonical T-pose) crossed with up, projected on the floor and Gaussian-smoothed
 over time (sigma in seconds, so the smoothing is the same at any frame rate).
 
+Every function is numpy only (the stylize path runs without scipy), and works per frame too: the streamer
+calls ``raw_facing``, ``pose_features``, ``root_velocity``, ``place`` and ``root_step`` on one frame at a
+time, so offline and streaming share one encode and one decode.
+
 Yaw rotations are written out as cos/sin (they are planar) so the torch twin in
 ``features_torch`` is the same arithmetic; tests check them against ``scipy.spatial.transform``.
 
@@ -29,8 +33,8 @@ A float64 round trip is exact to ~1e-14 m.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
+from reslgan.filters import gaussian_taps, scipy_radius, smooth
 from reslgan.rotations import rotate_about
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 
@@ -88,6 +92,22 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def raw_facing(positions: np.ndarray) -> np.ndarray:
+    """Unit facing directions (..., 3) on the floor of world positions (..., 21, 3), before smoothing: the
+    average of the hip and shoulder across-vectors crossed with up. ValueError naming the frame if undefined."""
+    p = np.asarray(positions, dtype=np.float64)
+    across = 0.5 * ((p[..., _LEFT_UP_LEG, :] - p[..., _RIGHT_UP_LEG, :]) + (p[..., _LEFT_ARM, :] - p[..., _RIGHT_ARM, :]))
+    # across x up = (-a_z, 0, a_x): already on the floor.
+    facing = np.stack([-across[..., 2], np.zeros(across.shape[:-1]), across[..., 0]], axis=-1)
+    return _unit_rows(facing.reshape(-1, 3), "raw facing").reshape(facing.shape)
+
+
+def facing_taps(fps: float, facing_sigma_s: float = FACING_SIGMA_S) -> np.ndarray:
+    """The facing smoothing's taps at ``fps`` (``scipy.ndimage.gaussian_filter1d``'s kernel, 4 sigma)."""
+    sigma = facing_sigma_s * _check_fps(fps)
+    return gaussian_taps(sigma, scipy_radius(sigma)) if sigma > 0 else np.ones(1)
+
+
 def facing_directions(positions: np.ndarray, fps: float,
                       facing_sigma_s: float = FACING_SIGMA_S) -> np.ndarray:
     """Smoothed unit facing directions (T, 3) on the floor (y = 0), from world positions (T, 21, 3).
@@ -96,15 +116,10 @@ def facing_directions(positions: np.ndarray, fps: float,
     ValueError naming the frame if the facing is undefined (across-vectors vertical or cancelling).
     """
     p = _check_positions(positions)
-    fps = _check_fps(fps)
-    across = 0.5 * ((p[:, _LEFT_UP_LEG] - p[:, _RIGHT_UP_LEG]) + (p[:, _LEFT_ARM] - p[:, _RIGHT_ARM]))
-    # across x up = (-a_z, 0, a_x): already on the floor.
-    facing = np.stack([-across[:, 2], np.zeros(len(p)), across[:, 0]], axis=-1)
-    facing = _unit_rows(facing, "raw facing")
-    sigma = facing_sigma_s * fps
-    if sigma > 0:
-        facing = gaussian_filter1d(facing, sigma, axis=0, mode="nearest")
-        facing = _unit_rows(facing, "smoothed facing")
+    facing = raw_facing(p)
+    taps = facing_taps(fps, facing_sigma_s)
+    if len(taps) > 1:
+        facing = _unit_rows(smooth(facing, taps, axis=0), "smoothed facing")
     return facing
 
 
@@ -130,20 +145,31 @@ def root_positions(positions: np.ndarray) -> np.ndarray:
     return root
 
 
+def pose_features(positions: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """The local pose (..., 63) of world positions (..., 21, 3): root-relative, rotated by ``-heading``."""
+    p = np.asarray(positions, dtype=np.float64)
+    root = p[..., HIPS : HIPS + 1, :] * np.array([1.0, 0.0, 1.0])
+    local = rotate_y(p - root, -np.asarray(heading, dtype=np.float64)[..., None])
+    return local.reshape(*p.shape[:-2], N_POSE)
+
+
+def root_velocity(hips: np.ndarray, hips_next: np.ndarray, heading: np.ndarray, heading_next: np.ndarray,
+                  fps: float) -> np.ndarray:
+    """``[turn, forward, sideways]`` (..., 3) from Hips (..., 3) of a frame and the next, and their headings."""
+    step = rotate_y((np.asarray(hips_next) - np.asarray(hips)) * np.array([1.0, 0.0, 1.0]), -np.asarray(heading))
+    turn = wrap_angle(np.asarray(heading_next) - np.asarray(heading))
+    return np.stack([turn, step[..., 2], step[..., 0]], axis=-1) * fps
+
+
 def encode(positions: np.ndarray, fps: float, facing_sigma_s: float = FACING_SIGMA_S) -> np.ndarray:
     """Features (T, 66) float64 from canonical world positions (T, 21, 3) in metres, Y up (T >= 2)."""
     p = _check_positions(positions, min_frames=2)
     fps = _check_fps(fps)
     heading = headings(p, fps, facing_sigma_s)
-    root = root_positions(p)
-    t = len(p)
-    out = np.empty((t, N_FEATURES))
-    out[:, POSITIONS] = rotate_y(p - root[:, None], -heading[:, None]).reshape(t, -1)
-    out[:-1, TURN] = wrap_angle(np.diff(heading)) * fps
-    step = rotate_y(np.diff(root, axis=0), -heading[:-1]) * fps
-    out[:-1, FORWARD] = step[:, 2]
-    out[:-1, SIDEWAYS] = step[:, 0]
-    out[-1, TURN:] = out[-2, TURN:]
+    out = np.empty((len(p), N_FEATURES))
+    out[:, POSITIONS] = pose_features(p, heading)
+    out[:-1, ROOT] = root_velocity(p[:-1, HIPS], p[1:, HIPS], heading[:-1], heading[1:], fps)
+    out[-1, ROOT] = out[-2, ROOT]
     return out
 
 
@@ -153,6 +179,14 @@ def root_start(positions: np.ndarray, fps: float, facing_sigma_s: float = FACING
     p = _check_positions(positions)
     heading = headings(p, fps, facing_sigma_s)
     return np.array([p[0, HIPS, 0], p[0, HIPS, 2], heading[0]])
+
+
+def root_step(features: np.ndarray, heading: np.ndarray, fps: float) -> np.ndarray:
+    """World root displacement ``[dx, dz]`` (..., 2) over one frame step of feature frames (..., 66) at
+    ``heading`` (...): the local forward/sideways velocity turned to the world, over ``fps``."""
+    f = np.asarray(features, dtype=np.float64)
+    local = np.stack([f[..., SIDEWAYS], np.zeros(f.shape[:-1]), f[..., FORWARD]], axis=-1)
+    return rotate_y(local, np.asarray(heading)[..., None])[..., [0, 2]] / fps
 
 
 def root_trajectory(features: np.ndarray, fps: float, start: np.ndarray | None = None) -> np.ndarray:
@@ -169,23 +203,27 @@ def root_trajectory(features: np.ndarray, fps: float, start: np.ndarray | None =
     s = np.zeros((*lead, 3)) if start is None else np.broadcast_to(np.asarray(start, np.float64), (*lead, 3))
     zero = np.zeros((*lead, 1))
     heading = s[..., 2:3] + np.concatenate([zero, np.cumsum(f[..., :-1, TURN], axis=-1)], axis=-1) / fps
-    local_step = np.stack([f[..., SIDEWAYS], np.zeros(f.shape[:-1]), f[..., FORWARD]], axis=-1)
-    step = rotate_y(local_step[..., :-1, :], heading[..., :-1]) / fps
+    step = root_step(f[..., :-1, :], heading[..., :-1], fps)
     x = s[..., 0:1] + np.concatenate([zero, np.cumsum(step[..., 0], axis=-1)], axis=-1)
-    z = s[..., 1:2] + np.concatenate([zero, np.cumsum(step[..., 2], axis=-1)], axis=-1)
+    z = s[..., 1:2] + np.concatenate([zero, np.cumsum(step[..., 1], axis=-1)], axis=-1)
     return np.stack([x, z, heading], axis=-1)
+
+
+def place(features: np.ndarray, x: np.ndarray, z: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """World positions (..., 21, 3) of feature frames (..., 66) whose root is at (x, z) facing ``heading``."""
+    f = np.asarray(features, dtype=np.float64)
+    local = f[..., POSITIONS].reshape(*f.shape[:-1], N_JOINTS, 3)
+    world = rotate_y(local, np.asarray(heading)[..., None])
+    world[..., 0] += np.asarray(x)[..., None]
+    world[..., 2] += np.asarray(z)[..., None]
+    return world
 
 
 def decode(features: np.ndarray, fps: float, start: np.ndarray | None = None) -> np.ndarray:
     """World positions (..., T, 21, 3) from features (..., T, 66); inverse of ``encode`` given
     ``start = root_start(positions)`` (else the clip starts at the origin facing +Z)."""
     traj = root_trajectory(features, fps, start)
-    f = np.asarray(features, dtype=np.float64)
-    local = f[..., POSITIONS].reshape(*f.shape[:-1], N_JOINTS, 3)
-    world = rotate_y(local, traj[..., 2:3])
-    world[..., 0] += traj[..., 0:1]
-    world[..., 2] += traj[..., 1:2]
-    return world
+    return place(features, traj[..., 0], traj[..., 1], traj[..., 2])
 
 
 def bone_lengths(positions: np.ndarray) -> np.ndarray:

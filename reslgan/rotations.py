@@ -17,9 +17,12 @@ quat_multiply   (600, 4)         8-11x          numpy (FK composes every joint w
 slerp           (300, 22, 4)     27-30x         numpy (scipy's Slerp takes one joint at a time)
 matrix_to_quat  (600, 21, 3, 3)  2.0-2.4x       numpy (the IK's output; also gives w >= 0)
 euler_to_quat   (600, 22, 3)     1.3-1.4x       numpy (BVH channels; 5-8x against the flat (N, 3) call)
-quat_to_matrix  (600, 22, 4)     ~0.3x          scipy: 6 % off read + retarget + features
-quat_to_euler   (T, J, 4)        -              scipy: BVH export and synthetic clips only
+quat_to_matrix  (600, 22, 4)     ~0.3x          numpy all the same: the stylize path is numpy-only
+quat_to_euler   (T, J, 4)        -              numpy (BVH export; tests compare with scipy)
 ==============  ===============  =============  ===================================================
+
+Nothing here imports scipy: ``reslgan stylize`` runs where numpy is all there is (Blender's Python);
+``tests/test_rotations.py`` holds every function equal to ``scipy.spatial.transform.Rotation``.
 
 A "scipy everywhere" attempt fell to 13.5x ``bvhio.readAsHierarchy`` on read + retarget + features
 (goal 20x); this split measures 22-25x, and read + FK of whole skeletons 39-53x (16-18x before,
@@ -29,7 +32,6 @@ when ``Motion.rotations`` called scipy's ``from_euler``).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 #: The identity rotation as a scalar-last quaternion.
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -68,9 +70,15 @@ def quat_apply(quats: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 def quat_to_matrix(quats: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions -> (..., 3, 3) rotation matrices (normalised first; zero or NaN give NaN)."""
     q = np.asarray(quats, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    # normalize=False: already unit, and NaN passes through instead of raising (as the formula would).
-    return Rotation(q.reshape(-1, 4), normalize=False, copy=False).as_matrix().reshape(*q.shape[:-1], 3, 3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    xx, yy, zz, xy, xz, yz, wx, wy, wz = x * x, y * y, z * z, x * y, x * z, y * z, w * x, w * y, w * z
+    m = np.empty((*q.shape[:-1], 3, 3))
+    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)
+    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
+    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
+    return m
 
 
 def matrix_to_quat(mats: np.ndarray) -> np.ndarray:
@@ -119,10 +127,30 @@ def euler_to_quat(angles: np.ndarray, order: str, degrees: bool = True) -> np.nd
 
 
 def quat_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
-    """(..., 4) quaternions -> (..., 3) intrinsic Euler angles in degrees (``order``: three axis letters)."""
-    q = np.asarray(quats, dtype=np.float64)
-    euler = Rotation.from_quat(q.reshape(-1, 4)).as_euler(order.upper(), degrees=True)
-    return euler.reshape(*q.shape[:-1], 3)
+    """(..., 4) quaternions -> (..., 3) intrinsic Euler angles in degrees (``order``: three distinct axis letters).
+
+    ``R = R_a(first) R_b(second) R_c(third)``, the middle angle in [-90, 90]; at gimbal lock (middle angle
+    +-90 degrees) the third angle is 0 and the first carries the rest.
+    """
+    order = order.upper()
+    if len(order) != 3 or len(set(order)) != 3 or set(order) - set(_AXIS_INDEX):
+        raise ValueError(f"Euler order must be three distinct axes of XYZ, got {order!r}")
+    i, j, k = (_AXIS_INDEX[a] for a in order)
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0  # +1 for the cyclic orders XYZ, YZX, ZXY
+    m = quat_to_matrix(quats)
+    middle = np.arcsin(np.clip(sign * m[..., i, k], -1.0, 1.0))
+    first = np.arctan2(-sign * m[..., j, k], m[..., k, k])
+    third = np.arctan2(-sign * m[..., i, j], m[..., i, i])
+    lock = np.abs(m[..., i, k]) > 1.0 - 1e-12
+    if np.any(lock):  # R = R_a(first) R_b(+-90): read the first angle from R R_b(middle)^T = R_a(first)
+        half = np.zeros((*middle.shape, 4))
+        half[..., j] = np.sin(-0.5 * middle)
+        half[..., 3] = np.cos(-0.5 * middle)
+        n = m @ quat_to_matrix(half)
+        a1, a2 = (i + 1) % 3, (i + 2) % 3
+        first = np.where(lock, np.arctan2(n[..., a2, a1], n[..., a1, a1]), first)
+        third = np.where(lock, 0.0, third)
+    return np.degrees(np.stack([first, middle, third], axis=-1))
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, alpha: np.ndarray) -> np.ndarray:

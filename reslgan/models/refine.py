@@ -12,7 +12,6 @@ output. ``encode`` exposes the hidden activations (for Gram-matrix style baselin
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -20,7 +19,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from reslgan.filters import blend_weights
+from reslgan.inference.output import REFINE_MODES, combine, lowpass_taps, refined_inputs
 from reslgan.windows import window_starts
+
+__all__ = ["REFINE_MODES", "RefineConfig", "RefineNet", "blend_weights", "refine_output", "refine_windowed"]
 
 
 @dataclass(frozen=True)
@@ -98,11 +101,6 @@ class RefineNet(nn.Module):
         return h[:, :, :t].transpose(1, 2)
 
 
-def blend_weights(window: int) -> np.ndarray:
-    """Positive tapered weights for overlap-add blending (a Hann window without its zero ends)."""
-    return np.hanning(window + 2)[1:-1]
-
-
 @torch.no_grad()
 def refine_windowed(model: RefineNet, x: torch.Tensor, window: int, hop: int | None = None) -> torch.Tensor:
     """R over a long clip (T, 66) as overlapping windows, blended with tapered weights.
@@ -126,18 +124,9 @@ def refine_windowed(model: RefineNet, x: torch.Tensor, window: int, hop: int | N
     return acc / norm
 
 
-#: How the refine net turns G's output M into the stylised motion, given the input I:
-#: ``full`` R(M) (the paper), ``delta`` I + R(M) - R(I) (R refines only the change: where M = I the
-#: output is exactly I, so the input's detail is never replaced by R's reconstruction of it), ``none`` M.
-REFINE_MODES = ("full", "delta", "none")
-
-
 def gaussian_kernel(sigma: float) -> torch.Tensor:
-    """Normalised Gaussian taps (2r+1,), r = ceil(3 sigma), sigma in frames."""
-    radius = max(1, math.ceil(3.0 * sigma))
-    t = torch.arange(-radius, radius + 1, dtype=torch.float32)
-    k = torch.exp(-0.5 * (t / sigma) ** 2)
-    return k / k.sum()
+    """The output stage's low-pass taps (``inference.output.lowpass_taps``) as a float32 tensor."""
+    return torch.as_tensor(lowpass_taps(sigma), dtype=torch.float32)
 
 
 def smooth_time(x: torch.Tensor, sigma: float) -> torch.Tensor:
@@ -155,24 +144,10 @@ def smooth_time(x: torch.Tensor, sigma: float) -> torch.Tensor:
 def refine_output(
     mode: str, refine, motion: torch.Tensor, neutral: torch.Tensor, smooth_sigma: float = 0.0, strength: float = 1.0
 ) -> torch.Tensor:
-    """The stylised motion of G's ``motion`` for input ``neutral`` under refine ``mode`` (``refine``: a callable R).
-
-    In ``delta`` and ``none`` modes the change from the input is low-passed (``smooth_sigma`` frames, 0: off)
-    last, so the output differs from the input only by slow motion. A style is a change of posture and
-    swing below ~5 Hz; frame-to-frame noise of 1 mm in the change alone adds ~7 m/s^2 of joint acceleration
-    at 60 fps, as much as a whole walk has, and R's convolutions can add such noise to the change.
-
-    ``strength`` scales the change last (0: the input exactly, 1: the model, up to 2), so a user trades style
-    for content knowingly; a strength of 1 returns the model's output unchanged.
-    """
-    if mode == "full":
-        out = refine(motion)
-        return out if strength == 1.0 else neutral + strength * (out - neutral)
-    if mode == "delta":
-        change = refine(motion) - refine(neutral)
-    elif mode == "none":
-        change = motion - neutral
-    else:
-        raise ValueError(f"unknown refine mode {mode!r}; choose one of {', '.join(REFINE_MODES)}")
-    change = smooth_time(change, smooth_sigma)
-    return neutral + (change if strength == 1.0 else strength * change)
+    """The stylised motion of G's ``motion`` for input ``neutral`` under refine ``mode`` (``refine``: a callable R),
+    on torch tensors: ``inference.output.combine`` (the one output stage) with torch's R and low-pass."""
+    need = refined_inputs(mode)
+    r_m = refine(motion) if "motion" in need else None
+    r_i = refine(neutral) if "neutral" in need else None
+    lowpass = (lambda c: smooth_time(c, smooth_sigma)) if smooth_sigma > 0 else None
+    return combine(mode, motion, neutral, r_m, r_i, lowpass, strength)

@@ -1,0 +1,143 @@
+"""The trained-model file: weights and one typed, versioned metadata record, in a pickle-free ``.npz``.
+
+Why npz and not ``torch.save``: stylizing must work where torch cannot be installed (Blender's Python, a
+game engine), and a model file must never run code when read. The file holds plain arrays only, read with
+``np.load(..., allow_pickle=False)``: ``generator/<name>`` and ``refine/<name>`` (the torch state_dict keys),
+``norm/mean``, ``norm/std`` and ``meta``, a JSON string with ``ModelRecord``'s other fields.
+``FORMAT``/``VERSION`` say what a file is; a reader refuses a newer version instead of misreading it.
+
+Model files of the earlier torch format (``reslgan-gan-v1``, ``.pt``) are read when torch is installed
+(``reslgan.models.torch_io``); without torch the error says how to convert them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from reslgan.atomic import atomic_output
+
+FORMAT = "reslgan-model"
+VERSION = 1
+#: The torch-era GAN file format (``torch.save`` of state_dicts and a meta dict).
+LEGACY_GAN_FORMAT = "reslgan-gan-v1"
+
+
+@dataclass
+class ModelRecord:
+    """Everything needed to rebuild and use a trained model besides its weights (training, bench, tests)."""
+
+    styles: list[str]
+    mean: np.ndarray  # (66,) float32 feature normalisation
+    std: np.ndarray
+    fps: float
+    generator_config: dict
+    refine_config: dict
+    variant: str = "full"
+    neutral: str = "neutral"
+    refine_window: int = 120
+    refine_hop: int = 60
+    refine_mode: str = "full"  # reslgan.inference.output.REFINE_MODES
+    smooth_sigma_frames: float = 0.0
+    config: dict = field(default_factory=dict)  # the resolved training config
+    extra: dict = field(default_factory=dict)  # provenance: seed, steps, device, data and refine paths, counts
+    kind: str = "gan"
+    version: int = VERSION
+
+    def __post_init__(self) -> None:
+        self.styles = [str(s) for s in self.styles]
+        self.mean = np.asarray(self.mean, dtype=np.float32)
+        self.std = np.asarray(self.std, dtype=np.float32)
+        self.fps, self.refine_window, self.refine_hop = float(self.fps), int(self.refine_window), int(self.refine_hop)
+        self.smooth_sigma_frames = float(self.smooth_sigma_frames)
+
+    @classmethod
+    def from_meta(cls, meta: dict) -> ModelRecord:
+        """The record of a training ``meta`` dict (the keys ``train.gan`` writes; unknown keys go to ``extra``)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        known = {k: v for k, v in meta.items() if k in names and k != "extra"}
+        # Files written before refine modes existed: no_refine output M, every other variant R(M).
+        if not known.get("refine_mode"):
+            known["refine_mode"] = "none" if meta.get("variant") == "no_refine" else "full"
+        extra = {**dict(meta.get("extra", {})), **{k: v for k, v in meta.items() if k not in names}}
+        return cls(**known, extra=extra)
+
+    def to_json(self) -> str:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("mean", "std")}
+        return json.dumps({"format": FORMAT, **d}, sort_keys=True, default=_json_default)
+
+
+def _json_default(x: object) -> object:
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON-serialisable in a model record: {type(x).__name__}")
+
+
+def save_model(path: str | Path, record: ModelRecord, generator: dict, refine: dict) -> Path:
+    """Write ``record`` and the two networks' weights (name -> array) to ``path`` atomically (npz, no pickle)."""
+    arrays = {"meta": np.array(record.to_json()), "norm/mean": record.mean, "norm/std": record.std}
+    arrays.update({f"generator/{k}": np.asarray(v) for k, v in generator.items()})
+    arrays.update({f"refine/{k}": np.asarray(v) for k, v in refine.items()})
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+    return Path(path)
+
+
+def _is_torch_zip(path: Path) -> bool:
+    try:
+        with zipfile.ZipFile(path) as z:
+            return any(n.endswith("data.pkl") for n in z.namelist())
+    except (zipfile.BadZipFile, OSError):
+        return False
+
+
+def load_model_file(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """(record, generator weights, refine weights) of a model file; ValueError naming the file if it is not one."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder, not a reslgan model file")
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: model file not found") from None
+    if _is_torch_zip(path) or not data.startswith(b"PK"):
+        return _load_legacy(path)
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:  # a truncated or foreign zip
+        raise ValueError(f"{path}: not a readable reslgan model file ({exc})") from exc
+    if "meta" not in arrays:
+        raise ValueError(f"{path}: not a reslgan model file (no 'meta' record)")
+    try:
+        meta = json.loads(str(arrays["meta"]))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: the model record is not valid JSON ({exc})") from exc
+    if meta.pop("format", None) != FORMAT:
+        raise ValueError(f"{path}: expected a {FORMAT!r} model file")
+    if int(meta.get("version", 0)) > VERSION:
+        raise ValueError(f"{path}: model file version {meta['version']} is newer than this reslgan reads ({VERSION}); "
+                         "upgrade reslgan")  # fmt: skip
+    if meta.get("kind") != "gan":
+        raise ValueError(f"{path}: expected a trained GAN model file, found kind {meta.get('kind')!r}")
+    record = ModelRecord(**meta, mean=arrays["norm/mean"], std=arrays["norm/std"])
+    gen = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("generator/")}
+    ref = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("refine/")}
+    return record, gen, ref
+
+
+def _load_legacy(path: Path) -> tuple[ModelRecord, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    try:
+        from reslgan.models.torch_io import read_legacy
+    except ImportError:  # torch is not installed: the base (inference) install
+        raise ValueError(f"{path}: a torch-era model file ({LEGACY_GAN_FORMAT}); convert it where torch is installed "
+                         f"(reslgan convert-model {path} -o MODEL.npz) or retrain") from None  # fmt: skip
+    return read_legacy(path)
