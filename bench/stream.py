@@ -6,7 +6,7 @@ stream is from the offline stylisation with the same refine window. Without ``--
 the default preset's sizes is used (speed depends on the layer sizes, not the weights).
 
     python bench/stream.py                                    # untrained default preset, 12_01
-    python bench/stream.py --model results/models/gan_full.pt --style tired --window 16
+    python bench/stream.py --model results/models/gan_full.npz --style tired --window 16
 """
 
 from __future__ import annotations

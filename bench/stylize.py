@@ -11,9 +11,9 @@ that spin while waiting can slow batch-1 LSTMs by 10x. Without ``--model`` an un
 layer sizes, not the weights).
 
     python bench/stylize.py                                   # default preset, CMU 12_01, 1 and 2 threads
-    python bench/stylize.py --model results/models/gan_full.pt --clip some.bvh --threads 2
+    python bench/stylize.py --model results/models/gan_full.npz --clip some.bvh --threads 2
     python bench/stylize.py --preset paper --gram-iterations 300
-    python bench/stylize.py --model results/models/gan_full.pt --batch 50 --threads 1
+    python bench/stylize.py --model results/models/gan_full.npz --batch 50 --threads 1
 """
 
 from __future__ import annotations

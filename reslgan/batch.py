@@ -1,8 +1,9 @@
 """Batch stylization: many BVH files into many styles, in worker processes, reporting bad inputs.
 
 The CLI's ``reslgan stylize IN1 IN2 DIR/ -o OUTDIR/`` and the workflow's ``results/stylized`` both call
-``stylize_batch``; each file goes through exactly ``stylize.stylize_file``'s path (``stylize_clip``, then
-``export_clip``), so a batch output equals the single-file output for that input and style.
+``stylize_batch``; the files go through ``stylize.stylize_files`` (the path ``stylize_file`` takes: read,
+``stylize_clips``, ``export_clip``) a chunk of inputs at a time, so the networks run on many clips together and
+a batch output equals the single-file output for that input and style (to float rounding, 1e-5 m).
 """
 
 from __future__ import annotations
@@ -12,8 +13,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from reslgan.models import TrainedModel, check_strength
-from reslgan.stylize import StylizeReport, check_style, clip_report, export_clip, load_model, read_input, stylize_clip
+from reslgan.inference.engine import TrainedModel
+from reslgan.inference.output import check_strength
+from reslgan.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
+
+#: Inputs per ``stylize_files`` call: enough clips for the batched networks, few enough to keep memory small.
+CHUNK = 16
 
 
 @dataclass
@@ -59,28 +64,17 @@ def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[t
     return {(path, style): out_dir / style / f"{path.stem}.bvh" for path in inputs for style in styles}
 
 
-def _stylize_one_input(
-    model: TrainedModel, path: Path, targets: dict[str, Path], skeleton: str | os.PathLike, fps: float | None,
-    fix_feet: bool, strength: float, threads: int | None,
-) -> tuple[list[StylizeReport], tuple[str, str] | None]:  # fmt: skip
-    """One input into every style of ``targets`` (style -> output): its reports, or (input, message) on failure."""
-    from reslgan.bvh import BVHError
-    from reslgan.retarget import RetargetError
-
-    reports: list[StylizeReport] = []
-    try:
-        t0 = time.perf_counter()
-        target, dropped = read_input(path, model.fps, skeleton=skeleton)
-        for style, out in targets.items():
-            clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads,
-                                strength=strength)  # fmt: skip
-            motion = export_clip(clip, model.fps, fps, out, str(path))
-            reports.append(clip_report(clip, motion, target, dropped, style, path, out, model.fps, fix_feet, t0, []))
-            t0 = time.perf_counter()
-    except (BVHError, RetargetError, ValueError, OSError) as exc:
+def _stylize_chunk(
+    model: TrainedModel, jobs: list[FileJob], skeleton: str | os.PathLike, fps: float | None, fix_feet: bool,
+    strength: float,
+) -> tuple[list[StylizeReport], list[tuple[str, str]]]:  # fmt: skip
+    """``stylize_files`` of a chunk of inputs: the reports, and (input, one-line message) per failed input."""
+    done, failed = stylize_files(model, jobs, skeleton=skeleton, fps=fps, fix_feet=fix_feet, strength=strength)
+    messages = []
+    for path, exc in failed:
         message = " ".join(str(exc).split())
-        return reports, (str(path), message if str(path) in message else f"{path}: {message}")
-    return reports, None
+        messages.append((str(path), message if str(path) in message else f"{path}: {message}"))
+    return [report for _, report in done], messages
 
 
 _WORKER_MODEL: TrainedModel | None = None
@@ -88,15 +82,12 @@ _WORKER_MODEL: TrainedModel | None = None
 
 def _worker_init(model_path: str) -> None:
     global _WORKER_MODEL
-    import torch
-
-    torch.set_num_threads(1)
     _WORKER_MODEL = load_model(model_path)
 
 
-def _worker_task(args: tuple) -> tuple[list[StylizeReport], tuple[str, str] | None]:
+def _worker_task(args: tuple) -> tuple[list[StylizeReport], list[tuple[str, str]]]:
     assert _WORKER_MODEL is not None
-    return _stylize_one_input(_WORKER_MODEL, *args)
+    return _stylize_chunk(_WORKER_MODEL, *args)
 
 
 def stylize_batch(
@@ -116,16 +107,14 @@ def stylize_batch(
     """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
 
     ``model``: a loaded model or a model file. One model load per process; each input is read and
-    retargeted once for all its styles. ``jobs`` > 1 runs that many worker processes (one torch thread each,
-    each loading the model file once): every input is independent, so the files are the same for any
+    retargeted once for all its styles, and ``CHUNK`` inputs go through the networks together. ``jobs`` > 1
+    runs that many worker processes (each loading the model file once): every input is independent, so the files are the same for any
     ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the usual
     ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
     BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
     ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
     half-written output. Unknown styles and a strength outside [0, 2] fail before any work.
     """
-    from tqdm import tqdm
-
     t_start = time.perf_counter()
     model_path = None if isinstance(model, TrainedModel) else Path(model)
     loaded = load_model(model_path) if model_path is not None else model
@@ -138,22 +127,23 @@ def stylize_batch(
         if on_error is not None:
             on_error(*item)
     targets = output_paths(files, styles, Path(out_dir))
-    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet, strength) for path in files]
-    bar = tqdm(total=len(files) * len(styles), desc="stylize", unit="file", disable=not progress,
-               dynamic_ncols=True, mininterval=0.5)  # fmt: skip
+    jobs_ = [FileJob(path, {s: targets[(path, s)] for s in styles}) for path in files]
+    chunk = max(1, min(CHUNK, -(-len(jobs_) // max(1, int(jobs)))))  # every worker gets work
+    tasks = [(jobs_[k : k + chunk], skeleton, fps, fix_feet, strength) for k in range(0, len(jobs_), chunk)]
+    bar = _progress(len(files) * len(styles), progress)
 
-    def collect(reports: list[StylizeReport], failure: tuple[str, str] | None) -> None:
+    def collect(reports: list[StylizeReport], failures: list[tuple[str, str]]) -> None:
         result.reports.extend(reports)
-        if failure is not None:
+        for failure in failures:
             result.failed.append(failure)
             if on_error is not None:
                 on_error(*failure)
-        bar.update(len(styles))
+        bar.update(len(reports) + len(failures) * len(styles))
 
     jobs = max(1, min(int(jobs), len(tasks)))
     if jobs == 1:
         for task in tasks:
-            collect(*_stylize_one_input(loaded, *task, 1))
+            collect(*_stylize_chunk(loaded, *task))
     else:
         if model_path is None:
             raise ValueError("stylize_batch with jobs > 1 needs the model file, not a loaded model")
@@ -162,11 +152,30 @@ def stylize_batch(
 
         with ProcessPoolExecutor(jobs, mp_context=get_context("spawn"), initializer=_worker_init,
                                  initargs=(str(model_path),)) as pool:  # fmt: skip
-            for reports, failure in pool.map(_worker_task, [(*t, 1) for t in tasks]):
-                collect(reports, failure)
+            for reports, failures in pool.map(_worker_task, tasks):
+                collect(reports, failures)
     bar.close()
     result.seconds = time.perf_counter() - t_start
     return result
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, show: bool):
+    """A tqdm bar when asked and tqdm is installed (it is not part of the inference install), else nothing."""
+    if show:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return _NoBar()
+        return tqdm(total=total, desc="stylize", unit="file", dynamic_ncols=True, mininterval=0.5)
+    return _NoBar()
 
 
 LIBRARY_FIELDS = ("input", "style", "output", "frames", "fps", "family", "raw_bone_error_m", "skating_input",

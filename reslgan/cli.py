@@ -129,8 +129,11 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     model = stylize.load_model(args.model)
 
     def report_error(path: str, message: str) -> None:
-        from tqdm import tqdm
-
+        try:
+            from tqdm import tqdm
+        except ImportError:  # the inference install has no tqdm (and no bar to write around)
+            print(f"error: {message}", file=sys.stderr)
+            return
         tqdm.write(f"error: {message}", file=sys.stderr)
 
     result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
@@ -224,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "OUTDIR/<style>/<input name>.bvh; a bad input is reported and skipped, and the exit status is "
                        "2 at the end if any failed.")
     p.add_argument("inputs", nargs="*", metavar="INPUT", help="input BVH file(s) or folder(s)")
-    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.pt)")
+    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.npz)")
     p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
     p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
     p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")

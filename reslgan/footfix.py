@@ -25,6 +25,8 @@ _LEGS = (
      CANONICAL.index("RightToeBase"), 2, 3),
 )  # fmt: skip
 assert tuple(leg[k] for leg in _LEGS for k in (2, 3)) == CONTACT_JOINTS
+#: The joints whose rotations the fix changes, parents first (``kinematics.refit_chain``): hip, knee, ankle.
+LEG_JOINTS = [j for leg in _LEGS for j in leg[:3]]
 
 
 def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:

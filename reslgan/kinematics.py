@@ -199,6 +199,29 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return matrix_to_quat(local_m), positions[:, 0].copy()
 
 
+def refit_chain(quats: np.ndarray, root: np.ndarray, positions: np.ndarray, joints: list[int]) -> np.ndarray:
+    """Local rotations (T, 21, 4) of an IK solution with only ``joints`` re-solved onto new target ``positions``.
+
+    ``joints`` are single-child joints listed parents first (a leg: UpLeg, Leg, Foot); each gets the swing
+    rotation ``inverse_kinematics`` would give it for these positions, every other joint keeps its rotation.
+    Why: after the foot fix moves only the legs, this is the full IK's answer for the legs (to ~1e-15) at a
+    fraction of its cost, so every output is projected once.
+    """
+    quats = np.array(quats, dtype=np.float64)
+    translations = np.broadcast_to(CANONICAL.offsets, (*quats.shape[:2], 3)).copy()
+    translations[:, 0] = root
+    global_m = quat_to_matrix(forward_kinematics(CANONICAL, quats, translations)[1])
+    t = len(quats)
+    for j in joints:
+        (child,) = CANONICAL.children(j)
+        parent_m = global_m[:, CANONICAL.parents[j]]
+        current = parent_m @ _REST_DIRS[child]
+        target = normalise(positions[:, child] - positions[:, j])[0]
+        global_m[:, j] = _swing(current.reshape(t, 3), target) @ parent_m
+        quats[:, j] = matrix_to_quat(np.swapaxes(parent_m, -1, -2) @ global_m[:, j])
+    return quats
+
+
 def _ik_levels() -> list[tuple[list[int], list[int], list[int], list[int]]]:
     """Per tree depth below the root: (leaves, single-child joints, their children, several-children joints)."""
     depth = np.zeros(len(CANONICAL), dtype=np.int64)

@@ -2,15 +2,18 @@
 
 The path is the data stage's path run forwards and then backwards: read any supported BVH, drop a
 CMU T-pose frame, retarget onto the canonical skeleton at the model's frame rate, encode, G (+ R)
-on the features, decode from the input's own start position and heading, project onto the canonical
-skeleton (IK, then FK), pin the feet where the input had them planted (on by default), IK again and
-write BVH. ``stylize_clip`` is that path for canonical positions, and the evaluation calls it too, so
-its numbers are those of exactly the motion a user gets in the file; ``finish_clip`` is its second half
-(decoded positions -> exported motion), which the Gram baseline shares. Many files at once:
-``reslgan.batch``; one frame at a time: ``Streamer`` (``reslgan.streaming``).
+on the features (``reslgan.inference``: numpy, no torch), decode from the input's own start position and
+heading, project onto the canonical skeleton once (IK), pin the feet where the input had them planted (on by
+default; the legs' rotations of that IK are re-solved, ``kinematics.refit_chain``) and write BVH.
+``stylize_clips`` is that path for canonical positions (many clips through the networks together), and the
+evaluation calls it too, so its numbers are those of exactly the motion a user gets in the file;
+``finish_clip`` is its second half (decoded positions -> exported motion), which the Gram baseline shares.
+``stylize_files`` = read -> ``stylize_clips`` -> ``export_clip`` for many files, ``stylize_file`` for one,
+``reslgan.batch`` over folders; one frame at a time: ``Streamer`` (``reslgan.streaming``).
 
 The network's raw output does not have exactly canonical bone lengths (the reconstruction loss only
-pulls it there); IK fixes them by keeping each bone's direction. The report states both errors.
+pulls it there); IK fixes them by keeping each bone's direction. The report states the raw error (the
+exported clip's is ~1e-15 m by construction: ``tests/test_stylize.py`` checks it).
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from reslgan.models import TrainedModel, check_strength, torch_threads
+from reslgan.inference.engine import TrainedModel
+from reslgan.inference.output import check_strength
 from reslgan.skeleton import CANONICAL
 from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
@@ -44,7 +48,6 @@ class StylizeReport:
     fps: float
     seconds: float
     raw_bone_error_m: float  # max |bone length - canonical| of the decoded network output, before IK
-    export_bone_error_m: float  # the same after IK, FK of the exported clip (~1e-15)
     skating_input: float  # skating ratio of the (retargeted) input
     skating_before: float  # skating ratio of the stylised motion before the foot fix
     skating_after: float | None = None  # after the foot fix (None when it was turned off)
@@ -56,8 +59,8 @@ class StylizeReport:
         lines = [
             f"{self.output}: {self.frames} frames at {self.fps:g} fps, style {self.style!r} "
             f"(input {self.input}, skeleton {self.family}{', T-pose frame 0 dropped' if self.dropped_tpose else ''})",
-            f"  took {self.seconds:.2f} s; bone-length error raw {self.raw_bone_error_m * 1000:.2f} mm, "
-            f"exported {self.export_bone_error_m * 1000:.2g} mm",
+            f"  took {self.seconds:.2f} s; bone-length error of the network's output {self.raw_bone_error_m * 1000:.2f} "
+            "mm (exported: canonical bones exactly)",
             f"  foot skating ratio: input {self.skating_input:.3f}, output {self.skating_before:.3f}"
             + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
                " (foot fix off)"),
@@ -111,12 +114,9 @@ def _fk(quats: np.ndarray, root: np.ndarray) -> np.ndarray:
 
 def load_model(model_path: str | os.PathLike) -> TrainedModel:
     """The trained GAN model file as a ``TrainedModel`` (ValueError naming the file when it is not one)."""
-    from reslgan.models import load_trained
+    from reslgan.inference.engine import load_trained
 
-    path = Path(model_path)
-    if path.is_dir():
-        raise ValueError(f"{path}: is a folder, not a reslgan model file")
-    return load_trained(path)
+    return load_trained(Path(model_path))
 
 
 def list_styles(model_path: str | os.PathLike) -> list[str]:
@@ -130,15 +130,11 @@ def check_style(model: TrainedModel, style: str) -> None:
         raise ValueError(f"unknown style {style!r}; this model knows: {', '.join(model.styles)}")
 
 
-def stylize_features(
-    model: TrainedModel, features: np.ndarray, style: str, *, threads: int | None = None, strength: float = 1.0
-) -> np.ndarray:
+def stylize_features(model: TrainedModel, features: np.ndarray, style: str, *, strength: float = 1.0) -> np.ndarray:
     """Stylised features (T, 66) float64 from unnormalised features (T, 66) (G, then R as the model's mode says);
     ``strength`` scales the change (0: the input, 1: the model, up to 2)."""
     check_style(model, style)
-    with torch_threads(threads):
-        out = model.stylize(np.asarray(features, dtype=np.float64), style, strength)
-    return np.asarray(out, dtype=np.float64)
+    return model.stylize(np.asarray(features, dtype=np.float64), style, strength)
 
 
 def bone_length_error(positions: np.ndarray) -> float:
@@ -146,15 +142,6 @@ def bone_length_error(positions: np.ndarray) -> float:
     from reslgan.features import bone_lengths
 
     return float(np.abs(bone_lengths(positions) - CANONICAL.bone_lengths()[1:]).max())
-
-
-def canonical_projection(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions on the canonical skeleton (FK of the IK solution: bone directions kept, lengths exact),
-    with the IK's local rotations (T, 21, 4) and root positions (T, 3)."""
-    from reslgan.kinematics import inverse_kinematics
-
-    quats, root = inverse_kinematics(positions)
-    return _fk(quats, root), quats, root
 
 
 def _check_clip(positions: np.ndarray, fps: float, model_fps: float) -> np.ndarray:
@@ -169,45 +156,54 @@ def _check_clip(positions: np.ndarray, fps: float, model_fps: float) -> np.ndarr
 def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet: bool = True) -> StylizedClip:
     """The exported motion of decoded output positions ``raw`` (T, 21, 3) for the input ``positions``.
 
-    IK onto the canonical skeleton; with ``fix_feet`` the feet are then pinned during the input's contacts
-    (``reslgan.footfix``, pins following the input foot) and solved again, so the fix's exact bone lengths
-    are the canonical ones and the second IK reproduces it exactly.
+    One IK onto the canonical skeleton; with ``fix_feet`` the feet are then pinned during the input's contacts
+    (``reslgan.footfix``, pins following the input foot) and the legs of that IK re-solved onto the fix
+    (``kinematics.refit_chain``: the fix keeps canonical bone lengths, so this reproduces it exactly).
     """
     from reslgan import features, footfix
-    from reslgan.kinematics import inverse_kinematics
+    from reslgan.kinematics import inverse_kinematics, refit_chain
 
     if not np.isfinite(raw).all():
         raise ValueError("the model produced NaN or infinite values; the model file may be broken")
+    quats, root = inverse_kinematics(raw)
     if not fix_feet:
-        quats, root = inverse_kinematics(raw)
         return StylizedClip(positions, raw, quats, root)
-    projected = canonical_projection(raw)[0]
+    projected = _fk(quats, root)
     contacts = features.foot_contacts(positions, fps)
     fixed = footfix.fix_foot_contacts(projected, contacts, fps, reference=positions)
-    final, quats, root = canonical_projection(fixed)
-    return StylizedClip(positions, raw, quats, root, contacts, projected, final)
+    quats = refit_chain(quats, root, fixed, footfix.LEG_JOINTS)
+    return StylizedClip(positions, raw, quats, root, contacts, projected)
+
+
+def stylize_clips(
+    model: TrainedModel,
+    clips: list[np.ndarray],
+    fps: float,
+    styles: list[str],
+    *,
+    fix_feet: bool = True,
+    strength: float = 1.0,
+) -> list[StylizedClip]:
+    """Stylise canonical clips (each (T_i, 21, 3), at the model's ``fps``), clip i into ``styles[i]``, the
+    networks running on all of them together (``TrainedModel.stylize_many``); see ``finish_clip``."""
+    from reslgan import features
+
+    for style in styles:
+        check_style(model, style)
+    clips = [_check_clip(p, fps, model.fps) for p in clips]
+    feats = [features.encode(p, fps) for p in clips]
+    outs = model.stylize_many(feats, list(styles), strength)
+    return [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet)
+            for p, out in zip(clips, outs, strict=True)]  # fmt: skip
 
 
 def stylize_clip(
-    model: TrainedModel,
-    positions: np.ndarray,
-    fps: float,
-    style: str,
-    *,
-    fix_feet: bool = True,
-    threads: int | None = None,
+    model: TrainedModel, positions: np.ndarray, fps: float, style: str, *, fix_feet: bool = True,
     strength: float = 1.0,
-) -> StylizedClip:
+) -> StylizedClip:  # fmt: skip
     """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``.
     ``strength`` scales the change from the input (0: the input, 1: the model, up to 2)."""
-    from reslgan import features
-
-    check_style(model, style)
-    positions = _check_clip(positions, fps, model.fps)
-    feats = features.encode(positions, fps)
-    start = features.root_start(positions, fps)
-    raw = features.decode(stylize_features(model, feats, style, threads=threads, strength=strength), fps, start)
-    return finish_clip(positions, raw, fps, fix_feet=fix_feet)
+    return stylize_clips(model, [positions], fps, [style], fix_feet=fix_feet, strength=strength)[0]
 
 
 def stylize_positions(
@@ -256,20 +252,73 @@ def export_clip(clip: StylizedClip, model_fps: float, out_fps: float | None, out
 
 def clip_report(
     clip: StylizedClip, motion: Motion, target: Retargeted, dropped: bool, style: str, in_bvh: Path, out_bvh: Path,
-    model_fps: float, fix_feet: bool, t0: float, previews: list[str],
+    model_fps: float, fix_feet: bool, seconds: float, previews: list[str],
 ) -> StylizeReport:  # fmt: skip
     from reslgan import features
-    from reslgan.kinematics import motion_positions
 
     return StylizeReport(
         input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, frames=motion.n_frames,
-        fps=float(motion.fps), seconds=time.perf_counter() - t0, raw_bone_error_m=bone_length_error(clip.raw),
-        export_bone_error_m=bone_length_error(motion_positions(motion)),
+        fps=float(motion.fps), seconds=seconds, raw_bone_error_m=bone_length_error(clip.raw),
         skating_input=features.skating(clip.input, model_fps)[0],
         skating_before=features.skating(clip.projected, model_fps)[0],
         skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None, dropped_tpose=dropped,
         previews=previews,
     )  # fmt: skip
+
+
+@dataclass
+class FileJob:
+    """One input BVH and the output file of each style it goes into."""
+
+    input: Path
+    outputs: dict[str, Path]
+
+
+def stylize_files(
+    model: TrainedModel, jobs: list[FileJob], *, skeleton: str | os.PathLike = "auto", fps: float | None = None,
+    fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0,
+) -> tuple[list[tuple[StylizedClip, StylizeReport]], list[tuple[Path, Exception]]]:  # fmt: skip
+    """read -> ``stylize_clips`` -> ``export_clip`` for many inputs, each into its styles, the networks running on
+    all of them at once. Returns (clip, report) per written file and (input, error) per input that failed (an
+    unreadable BVH, an unknown skeleton, a clip too short): one bad input never stops the others."""
+    from reslgan.bvh import BVHError
+    from reslgan.retarget import RetargetError
+
+    expected = (BVHError, RetargetError, ValueError, OSError)
+    failed: list[tuple[Path, Exception]] = []
+    read: list[tuple[FileJob, Retargeted, bool, float]] = []
+    for job in jobs:
+        t0 = time.perf_counter()
+        try:
+            target, dropped = read_input(job.input, model.fps, skeleton=skeleton, fps_in=fps_in)
+            _check_clip(target.positions, model.fps, model.fps)
+        except expected as exc:
+            failed.append((job.input, exc))
+            continue
+        read.append((job, target, dropped, time.perf_counter() - t0))
+    items = [(k, style) for k, (job, *_) in enumerate(read) for style in job.outputs]
+    t0 = time.perf_counter()
+    clips = stylize_clips(model, [read[k][1].positions for k, _ in items], model.fps, [s for _, s in items],
+                          fix_feet=fix_feet, strength=strength)  # fmt: skip
+    share = (time.perf_counter() - t0) / max(1, len(items))  # the batched network time, shared out per file
+    done: list[tuple[StylizedClip, StylizeReport]] = []
+    bad: set[int] = set()
+    for (k, style), clip in zip(items, clips, strict=True):
+        job, target, dropped, t_read = read[k]
+        if k in bad:
+            continue
+        t1 = time.perf_counter()
+        out = job.outputs[style]
+        try:
+            motion = export_clip(clip, model.fps, fps, out, str(job.input))
+        except expected as exc:
+            failed.append((job.input, exc))
+            bad.add(k)
+            continue
+        seconds = time.perf_counter() - t1 + share + t_read / len(job.outputs)
+        done.append((clip, clip_report(clip, motion, target, dropped, style, job.input, out, model.fps, fix_feet,
+                                       seconds, [])))  # fmt: skip
+    return done, failed
 
 
 def stylize_file(
@@ -284,7 +333,6 @@ def stylize_file(
     fix_feet: bool = True,
     preview: str | os.PathLike | None = None,
     model: TrainedModel | None = None,
-    threads: int | None = 1,
     strength: float = 1.0,
 ) -> StylizeReport:
     """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
@@ -294,10 +342,9 @@ def stylize_file(
     true capture rate when its Frame Time is wrong (CMU trials captured at 60 fps whose BVH says 120).
     fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
     GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
-    messages). threads: torch threads while the networks run (``reslgan.models.torch_threads``; 1 is the
-    fastest for one clip, None keeps torch's setting). strength: how much of the style's change to apply
-    (0: the input, 1: the model, up to 2). Raises BVHError for an unreadable BVH,
-    RetargetError for an unknown skeleton, ValueError for an unknown style or a file that is not a model.
+    messages). strength: how much of the style's change to apply (0: the input, 1: the model, up to 2).
+    Raises BVHError for an unreadable BVH, RetargetError for an unknown skeleton, ValueError for an unknown
+    style or a file that is not a model.
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
@@ -308,14 +355,15 @@ def stylize_file(
 
         preview_targets(preview)  # an unwritable preview path fails before any work
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
-    target, dropped = read_input(in_bvh, model.fps, skeleton=skeleton, fps_in=fps_in)
-    clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads,
-                        strength=strength)  # fmt: skip
-    motion = export_clip(clip, model.fps, fps, out_bvh, str(in_bvh))
-    previews: list[str] = []
+    done, failed = stylize_files(model, [FileJob(in_bvh, {style: out_bvh})], skeleton=skeleton, fps=fps,
+                                 fps_in=fps_in, fix_feet=fix_feet, strength=strength)  # fmt: skip
+    if failed:
+        raise failed[0][1]
+    clip, report = done[0]
     if preview is not None:
         from reslgan.preview import write_preview
 
         written = write_preview(clip.input, clip.final, model.fps, preview, title=f"{in_bvh.name} -> {style}")
-        previews = [str(p) for p in written]
-    return clip_report(clip, motion, target, dropped, style, in_bvh, out_bvh, model.fps, fix_feet, t0, previews)
+        report.previews = [str(p) for p in written]
+    report.seconds = time.perf_counter() - t0
+    return report

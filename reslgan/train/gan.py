@@ -133,9 +133,10 @@ class GanTrainer:
         self.sched_g.load_state_dict(state["sched_g"])
 
     def output(self, motion: torch.Tensor, neutral: torch.Tensor) -> torch.Tensor:
-        """The motion a user gets from G's ``motion`` (see the module docstring)."""
+        """The motion a user gets from G's ``motion`` (see the module docstring): the one output stage
+        (``inference.output.combine`` via ``refine_output``), the root the input's when G keeps it."""
         out = refine_output(self.refine_mode, self.refine, motion, neutral, self.smooth_sigma)
-        if self.gen_config.keep_root and out is not motion:
+        if self.gen_config.keep_root:  # normalised units here; inference restores the raw float64 root too
             out = torch.cat([out[..., :N_POSE], neutral[..., N_POSE:]], dim=-1)
         return out
 

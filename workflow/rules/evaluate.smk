@@ -12,7 +12,7 @@ rule evaluate:
         shards=data_path("shards"),
         stores=expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES),
         refine=results_path("models/refine.pt"),
-        models=expand(results_path("models/gan_{variant}.pt"), variant=VARIANTS),
+        models=expand(results_path("models/gan_{variant}.npz"), variant=VARIANTS),
         rejects=data_path("rejects.tsv"),
     output:
         report(
@@ -40,7 +40,7 @@ use rule evaluate as evaluate_seed with:
         shards=data_path("shards"),
         stores=expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES),
         refine=results_path("seeds/{seed}/models/refine.pt"),
-        models=expand(results_path("seeds/{{seed}}/models/gan_{variant}.pt"), variant=VARIANTS),
+        models=expand(results_path("seeds/{{seed}}/models/gan_{variant}.npz"), variant=VARIANTS),
         rejects=data_path("rejects.tsv"),
     output:
         directory(results_path("seeds/{seed}/eval")),

@@ -30,7 +30,7 @@ rule train_gan:
         shards=data_path("shards"),
         refine=results_path("models/refine.pt"),
     output:
-        model=results_path("models/gan_{variant}.pt"),
+        model=results_path("models/gan_{variant}.npz"),
         log_csv=results_path("models/gan_{variant}.log.csv"),
         curve=results_path("models/gan_{variant}_curve.png"),
     params:
@@ -66,7 +66,7 @@ use rule train_gan as train_gan_seed with:
         shards=data_path("shards"),
         refine=results_path("seeds/{seed}/models/refine.pt"),
     output:
-        model=results_path("seeds/{seed}/models/gan_{variant}.pt"),
+        model=results_path("seeds/{seed}/models/gan_{variant}.npz"),
         log_csv=results_path("seeds/{seed}/models/gan_{variant}.log.csv"),
         curve=results_path("seeds/{seed}/models/gan_{variant}_curve.png"),
     params:
