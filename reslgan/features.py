@@ -186,7 +186,7 @@ def root_step(features: np.ndarray, heading: np.ndarray, fps: float) -> np.ndarr
     ``heading`` (...): the local forward/sideways velocity turned to the world, over ``fps``."""
     f = np.asarray(features, dtype=np.float64)
     local = np.stack([f[..., SIDEWAYS], np.zeros(f.shape[:-1]), f[..., FORWARD]], axis=-1)
-    return rotate_y(local, np.asarray(heading)[..., None])[..., [0, 2]] / fps
+    return rotate_y(local, np.asarray(heading))[..., [0, 2]] / fps
 
 
 def root_trajectory(features: np.ndarray, fps: float, start: np.ndarray | None = None) -> np.ndarray:

@@ -60,7 +60,9 @@ def test_stylize_file_writes_canonical_bvh(tiny_model: Path, shared_mocap: Path,
     assert np.abs(read_back - expected).max() < 1e-3
     # Report: raw output has real bone errors (a 10-step model), the export none; skating figures are ratios.
     assert report.raw_bone_error_m > 1e-4
-    assert report.export_bone_error_m < 1e-9
+    # The exported clip's bones are canonical by construction (the FK the report no longer does per file).
+    clip = stylize.stylize_clip(model, target.positions, FPS, "tired", fix_feet=True)
+    assert stylize.bone_length_error(motion_positions(clip.motion(FPS))) < 1e-9
     assert report.frames == len(expected) and report.fps == FPS and report.seconds > 0
     assert 0.0 <= report.skating_after <= 1.0 and 0.0 <= report.skating_before <= 1.0
     assert "tired" in report.summary() and str(out) in report.summary()
@@ -102,21 +104,16 @@ def test_preview_gif(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> No
 
 
 def test_unknown_style_lists_known_styles(tmp_path: Path) -> None:
-    model = _untrained_model_file(tmp_path / "m.pt", ["old", "tired"])
+    model = _untrained_model_file(tmp_path / "m.npz", ["old", "tired"])
     assert stylize.list_styles(model) == ["old", "tired"]
     with pytest.raises(ValueError, match=r"unknown style 'zombie'.*old, tired"):
         stylize.stylize_file(model, "zombie", tmp_path / "missing.bvh", tmp_path / "o.bvh")  # style checked first
 
 
-def test_stylize_features_restores_threads(tmp_path: Path) -> None:
-    model = stylize.load_model(_untrained_model_file(tmp_path / "m.pt", ["old", "tired"]))
+def test_stylize_features_shapes_and_styles(tmp_path: Path) -> None:
+    model = stylize.load_model(_untrained_model_file(tmp_path / "m.npz", ["old", "tired"]))
     feats = np.random.default_rng(0).normal(size=(50, 66))
-    torch.set_num_threads(2)
-    try:
-        out = stylize.stylize_features(model, feats, "tired", threads=1)
-        assert torch.get_num_threads() == 2
-    finally:
-        torch.set_num_threads(1)
+    out = stylize.stylize_features(model, feats, "tired")
     assert out.shape == (50, 66) and out.dtype == np.float64 and np.isfinite(out).all()
     assert np.abs(out - stylize.stylize_features(model, feats, "old")).max() > 1e-6
     with pytest.raises(ValueError, match="unknown style 'happy'"):
@@ -140,7 +137,7 @@ def test_not_a_model_file(tmp_path: Path) -> None:
 def test_bad_preview_path_fails_before_any_work(tmp_path: Path) -> None:
     from reslgan.preview import write_preview
 
-    model = _untrained_model_file(tmp_path / "m.pt", ["old"])
+    model = _untrained_model_file(tmp_path / "m.npz", ["old"])
     with pytest.raises(ValueError, match=r"o\.png: preview must end in \.gif or \.mp4"):
         stylize.stylize_file(model, "old", tmp_path / "missing.bvh", tmp_path / "o.bvh", preview=tmp_path / "o.png")
     still = np.zeros((3, 21, 3))
@@ -152,7 +149,7 @@ def test_bad_preview_path_fails_before_any_work(tmp_path: Path) -> None:
 
 
 def test_broken_bvh_raises_bvherror(tmp_path: Path) -> None:
-    model = _untrained_model_file(tmp_path / "m.pt", ["old"])
+    model = _untrained_model_file(tmp_path / "m.npz", ["old"])
     broken = tmp_path / "broken.bvh"
     broken.write_text("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0\n")
     with pytest.raises(bvh.BVHError) as info:
@@ -249,8 +246,8 @@ def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
 
         styles, fps = ["slide"], FPS
 
-        def stylize(self, feats: np.ndarray, style: str) -> np.ndarray:
-            return features.encode(_slide(features.decode(feats, FPS)), FPS)
+        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
+            return [features.encode(_slide(features.decode(f, FPS)), FPS) for f in clips]
 
     clip = stylize.stylize_clip(SlidingModel(), clean, FPS, "slide", fix_feet=True)
     assert features.skating(clip.final, FPS)[0] < 0.6 * features.skating(clip.projected, FPS)[0]
@@ -300,11 +297,12 @@ def test_batch_stylize_cli_skips_bad_inputs(tiny_model: Path, shared_mocap: Path
                        "tired/walk.bvh"]  # fmt: skip
     assert not [p for p in out.rglob("*") if p.name.startswith(".")]  # nothing half-written
     assert "4 file(s) written (2 style(s)), 2 input(s) failed" in proc.stdout
-    # each output is the single-file result for that input and style
+    # each output is the single-file result for that input and style (batched networks: float sums of another
+    # batch size, so to 1e-5 m rather than bit for bit)
     one = stylize.stylize_file(tiny_model, "old", bandai, tmp_path / "one.bvh")
     assert one.frames == bvh.read(out / "old" / "dataset-1_walk_normal_001.bvh").n_frames
     np.testing.assert_allclose(motion_positions(bvh.read(out / "old" / "dataset-1_walk_normal_001.bvh")),
-                               motion_positions(bvh.read(tmp_path / "one.bvh")), atol=1e-9)  # fmt: skip
+                               motion_positions(bvh.read(tmp_path / "one.bvh")), atol=1e-5)  # fmt: skip
 
 
 def test_batch_names_must_not_collide(tmp_path: Path) -> None:
@@ -350,8 +348,8 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
             "std": np.maximum(feats.std(0), 1e-3).tolist(), "generator_config": gen.config.to_dict(),
             "refine_config": ref.config.to_dict(), "variant": "full", "fps": FPS, "refine_window": 16,
             "refine_hop": 8, "refine_mode": "delta", "smooth_sigma_frames": 3.0}  # fmt: skip
-    save_trained(tmp_path / "m.pt", gen.eval(), ref.eval(), meta)
-    model = stylize.load_model(tmp_path / "m.pt")
+    save_trained(tmp_path / "m.npz", gen.eval(), ref.eval(), meta)
+    model = stylize.load_model(tmp_path / "m.npz")
     offline = stylize.stylize_clip(model, positions, FPS, "tired", fix_feet=False)
     stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
     assert stream.latency == 16 + 16 + 9  # facing window, refine window, low-pass radius (frames)
