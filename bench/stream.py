@@ -1,12 +1,13 @@
-"""Per-frame compute time of streaming stylization (``reslgan.streaming.Streamer``) on one thread.
+"""Per-tick compute time of streaming stylization (``reslgan.streaming``), one character and a crowd, 1 thread.
 
-Goal: p99 <= 1 ms per pushed frame (one thread). Pushes every frame of a clip (CMU 12_01 by default) through
-a Streamer and times each ``push``; prints p50 / p99 / max, the latency in frames and seconds, and how far the
-stream is from the offline stylisation with the same refine window. Without ``--model`` an untrained model of
-the default preset's sizes is used (speed depends on the layer sizes, not the weights).
+Goals (issue 13, default preset, after 60 warm-up frames): p99 <= 1 ms per frame for one character and
+<= 4 ms per tick for 16 characters streamed together (``CrowdStreamer``), all starting on the same frame (the
+worst case: their refine windows fall due together); streaming equal to offline to 1e-4 m. Pushes every frame
+of a clip (CMU 12_01 by default) and times each push. Without ``--model`` an untrained model of the default
+preset's sizes is used (needs torch to build; speed depends on the layer sizes, not the weights).
 
-    python bench/stream.py                                    # untrained default preset, 12_01
-    python bench/stream.py --model results/models/gan_full.npz --style tired --window 16
+    python bench/stream.py                                    # untrained default preset, 12_01, 1 and 16
+    python bench/stream.py --model results/models/gan_full.npz --style tired --crowd 1 16
 """
 
 from __future__ import annotations
@@ -18,14 +19,18 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import torch
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # one BLAS thread, before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from stylize import DEFAULT_CLIP, FPS, build_model, load_clip  # noqa: E402  (bench/stylize.py)
 
 from reslgan import features, stylize  # noqa: E402
-from reslgan.streaming import Streamer  # noqa: E402
+from reslgan.streaming import CrowdStreamer  # noqa: E402
+
+WARMUP = 60
 
 
 def main() -> None:
@@ -34,37 +39,47 @@ def main() -> None:
     parser.add_argument("--clip", type=Path, default=DEFAULT_CLIP, help="BVH to stream (default CMU 12_01)")
     parser.add_argument("--style", help="target style (default: the model's first)")
     parser.add_argument("--window", type=int, default=16, help="refine window of the stream (frames)")
-    parser.add_argument("--repeat", type=int, default=3, help="passes over the clip (the first is a warm-up)")
+    parser.add_argument("--crowd", type=int, nargs="+", default=[1, 16], help="characters streamed together")
+    parser.add_argument("--repeat", type=int, default=2, help="passes over the clip")
     args = parser.parse_args()
-    torch.set_num_threads(1)
     positions, clip_name, _ = load_clip(args.clip)
     with tempfile.TemporaryDirectory() as tmp:
         if args.model:
             model = stylize.load_model(args.model)
         else:
-            model = build_model("default", features.encode(positions, FPS), ["tired", "old"], Path(tmp) / "m.pt")
+            model = build_model("default", features.encode(positions, FPS), ["tired", "old"], Path(tmp) / "m.npz")
         style = args.style or model.styles[0]
-        times: list[float] = []
-        for k in range(args.repeat):
-            stream = Streamer(model, style, refine_window=args.window)
-            out = []
-            for frame in positions:
-                t0 = time.perf_counter()
-                out += stream.push(frame)
-                if k:
-                    times.append(time.perf_counter() - t0)
-            out += stream.flush()
-        model.refine_window, model.refine_hop = stream.window, stream.hop
+        print(f"clip: {clip_name}: {len(positions)} frames at {FPS:g} fps; model {args.model or 'untrained default'}, "
+              f"style {style!r}; numpy {np.__version__}, 1 thread, load average {os.getloadavg()[0]:.2f}")
+        model.refine_window, model.refine_hop = args.window, max(1, args.window // 2)
         offline = stylize.stylize_clip(model, positions, FPS, style, fix_feet=False).final
-        gap = np.abs(np.stack([f.positions for f in out]) - offline).max()
-    ms = np.array(times) * 1e3
-    p50, p99 = np.percentile(ms, 50), np.percentile(ms, 99)
-    print(f"clip: {clip_name}: {len(positions)} frames at {FPS:g} fps; model {args.model or 'untrained default'}, "
-          f"style {style!r}; torch {torch.__version__}, 1 thread, load average {os.getloadavg()[0]:.2f}")
-    print(f"latency: {stream.latency} frames = {stream.latency / FPS * 1000:.0f} ms (refine window {stream.window}, "
-          f"hop {stream.hop}); max distance to offline with that window: {gap * 1000:.4f} mm")
-    print(f"per pushed frame: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {ms.max():.3f} ms over {len(ms)} pushes "
-          f"(goal p99 <= 1 ms) {'OK' if p99 <= 1.0 else 'ABOVE GOAL'}")
+        for n in args.crowd:
+            styles = [model.styles[k % len(model.styles)] for k in range(n)]
+            styles[0] = style
+            times: list[float] = []
+            for _ in range(args.repeat):
+                stream = CrowdStreamer(model, styles, refine_window=args.window)
+                out: list[list] = [[] for _ in range(n)]
+                for k, frame in enumerate(positions):
+                    frames = np.broadcast_to(frame, (n, *frame.shape))
+                    t0 = time.perf_counter()
+                    got = stream.push(frames)
+                    if k >= WARMUP:
+                        times.append(time.perf_counter() - t0)
+                    for c in range(n):
+                        out[c] += got[c]
+                for c, rest in enumerate(stream.flush()):
+                    out[c] += rest
+            gap = np.abs(np.stack([f.positions for f in out[0]]) - offline).max()
+            ms = np.array(times) * 1e3
+            p50, p99 = np.percentile(ms, 50), np.percentile(ms, 99)
+            goal = 1.0 if n == 1 else 4.0 if n <= 16 else float("inf")
+            print(f"{n} character(s): latency {stream.latency} frames = {stream.latency / FPS * 1000:.0f} ms "
+                  f"(refine window {stream.window}, hop {stream.hop}); max distance to offline with that window: "
+                  f"{gap * 1000:.4f} mm")  # fmt: skip
+            print(f"  per tick: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {ms.max():.3f} ms over {len(ms)} pushes "
+                  f"(goal p99 <= {goal:g} ms) {'OK' if p99 <= goal else 'ABOVE GOAL'}; load average "
+                  f"{os.getloadavg()[0]:.2f}")  # fmt: skip
 
 
 if __name__ == "__main__":

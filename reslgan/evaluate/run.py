@@ -181,7 +181,7 @@ class _Evaluation:
         for variant, path in self.model_paths.items():
             if variant not in variant_names():
                 raise ValueError(f"{path}: unknown variant {variant!r} (expected one of {', '.join(variant_names())})")
-            self.trained[method_name(variant)] = load_trained(Path(path)).to(self.device)
+            self.trained[method_name(variant)] = load_trained(Path(path))  # numpy inference: no device
         if not self.trained:
             raise ValueError("evaluate needs at least one trained model (models is empty)")
         lead = self.trained.get("reslgan") or next(iter(self.trained.values()))
