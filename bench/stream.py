@@ -57,15 +57,17 @@ def main() -> None:
             styles = [model.styles[k % len(model.styles)] for k in range(n)]
             styles[0] = style
             times: list[float] = []
+            cpu: list[float] = []  # this thread's CPU time: what a shared machine's other load does not inflate
             for _ in range(args.repeat):
                 stream = CrowdStreamer(model, styles, refine_window=args.window)
                 out: list[list] = [[] for _ in range(n)]
                 for k, frame in enumerate(positions):
                     frames = np.broadcast_to(frame, (n, *frame.shape))
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.thread_time()
                     got = stream.push(frames)
                     if k >= WARMUP:
                         times.append(time.perf_counter() - t0)
+                        cpu.append(time.thread_time() - c0)
                     for c in range(n):
                         out[c] += got[c]
                 for c, rest in enumerate(stream.flush()):
@@ -80,6 +82,8 @@ def main() -> None:
             print(f"  per tick: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {ms.max():.3f} ms over {len(ms)} pushes "
                   f"(goal p99 <= {goal:g} ms) {'OK' if p99 <= goal else 'ABOVE GOAL'}; load average "
                   f"{os.getloadavg()[0]:.2f}")  # fmt: skip
+            c50, c99 = np.percentile(np.array(cpu) * 1e3, [50, 99])
+            print(f"  per tick, CPU time of this thread: p50 {c50:.3f} ms, p99 {c99:.3f} ms")
 
 
 if __name__ == "__main__":

@@ -96,7 +96,8 @@ def raw_facing(positions: np.ndarray) -> np.ndarray:
     """Unit facing directions (..., 3) on the floor of world positions (..., 21, 3), before smoothing: the
     average of the hip and shoulder across-vectors crossed with up. ValueError naming the frame if undefined."""
     p = np.asarray(positions, dtype=np.float64)
-    across = 0.5 * ((p[..., _LEFT_UP_LEG, :] - p[..., _RIGHT_UP_LEG, :]) + (p[..., _LEFT_ARM, :] - p[..., _RIGHT_ARM, :]))
+    hips = p[..., _LEFT_UP_LEG, :] - p[..., _RIGHT_UP_LEG, :]
+    across = 0.5 * (hips + (p[..., _LEFT_ARM, :] - p[..., _RIGHT_ARM, :]))
     # across x up = (-a_z, 0, a_x): already on the floor.
     facing = np.stack([-across[..., 2], np.zeros(across.shape[:-1]), across[..., 0]], axis=-1)
     return _unit_rows(facing.reshape(-1, 3), "raw facing").reshape(facing.shape)

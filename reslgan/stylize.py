@@ -59,8 +59,8 @@ class StylizeReport:
         lines = [
             f"{self.output}: {self.frames} frames at {self.fps:g} fps, style {self.style!r} "
             f"(input {self.input}, skeleton {self.family}{', T-pose frame 0 dropped' if self.dropped_tpose else ''})",
-            f"  took {self.seconds:.2f} s; bone-length error of the network's output {self.raw_bone_error_m * 1000:.2f} "
-            "mm (exported: canonical bones exactly)",
+            f"  took {self.seconds:.2f} s; bone-length error of the network's output "
+            f"{self.raw_bone_error_m * 1000:.2f} mm (exported: canonical bones exactly)",
             f"  foot skating ratio: input {self.skating_input:.3f}, output {self.skating_before:.3f}"
             + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
                " (foot fix off)"),

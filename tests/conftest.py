@@ -60,8 +60,8 @@ def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
     index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
     cfg = {"preset": "ci"}
     pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
-    train_gan(index, stats, root / "refine.pt", root / "gan.pt", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
-    return root / "gan.pt"
+    train_gan(index, stats, root / "refine.pt", root / "gan.npz", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
+    return root / "gan.npz"
 
 
 def workflow_copy(tmp_path: Path) -> Path:

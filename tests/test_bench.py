@@ -27,7 +27,7 @@ def test_train_step_bench_runs_the_real_steps() -> None:
 
 
 def test_stream_bench_runs(tmp_path: Path) -> None:
-    proc = subprocess.run([sys.executable, str(BENCH / "stream.py"), "--repeat", "1", "--crowd", "1", "4"], capture_output=True,
-                          text=True, timeout=300)  # fmt: skip
+    proc = subprocess.run([sys.executable, str(BENCH / "stream.py"), "--repeat", "1", "--crowd", "1", "4"],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "latency 41 frames" in proc.stdout and "max distance to offline" in proc.stdout

@@ -127,7 +127,7 @@ def evaluated(tmp_path_factory) -> Path:
                              device="cpu")  # fmt: skip
     models = {}
     for variant in ("full", "no_recon", "no_refine"):
-        out = root / "models" / f"gan_{variant}.pt"
+        out = root / "models" / f"gan_{variant}.npz"
         models[variant] = train_gan(index, stats, refine, out, out.with_name(f"gan_{variant}.log.csv"),
                                     out.with_name(f"gan_{variant}_curve.png"), base,
                                     variant, seed=0, device="cpu")  # fmt: skip

@@ -321,10 +321,10 @@ def test_model_files_load_weights_only_and_stylize(tmp_path, clips, stats) -> No
     torch.manual_seed(0)
     gen, refine = Generator(2, SMALL_G).eval(), RefineNet(SMALL_R).eval()
     for variant in ("full", "no_refine"):  # files without refine_mode: full -> R(M), no_refine -> M
-        path = tmp_path / f"{variant}.pt"
+        path = tmp_path / f"{variant}.npz"
         save_trained(path, gen, refine, _meta(mean, std, variant))
-        raw = torch.load(path, weights_only=True)
-        assert raw["format"] == "reslgan-gan-v1" and raw["meta"]["styles"] == ["tired", "zombie"]
+        with np.load(path, allow_pickle=False) as raw:  # plain arrays and one JSON record, no pickle
+            assert '"format": "reslgan-model"' in str(raw["meta"]) and '"tired", "zombie"' in str(raw["meta"])
         model = load_trained(path)
         assert model.styles == ["tired", "zombie"] and model.variant == variant and model.fps == FPS
         clip = np.concatenate([clips[0], clips[1]]).astype(np.float64)  # 80 frames: several refine windows
@@ -340,9 +340,9 @@ def test_model_files_load_weights_only_and_stylize(tmp_path, clips, stats) -> No
 
     # A keep-root model in delta mode: the root channels come back as the input's float64 values.
     keep = Generator(2, GeneratorConfig(enc_hidden=24, hidden=16, keep_root=True)).eval()
-    save_trained(tmp_path / "keep.pt", keep, refine, {**_meta(mean, std, "full"), "refine_mode": "delta",
+    save_trained(tmp_path / "keep.npz", keep, refine, {**_meta(mean, std, "full"), "refine_mode": "delta",
                                                       "generator_config": keep.config.to_dict()})  # fmt: skip
-    model = load_trained(tmp_path / "keep.pt")
+    model = load_trained(tmp_path / "keep.npz")
     assert model.refine_mode == "delta"
     clip = np.concatenate([clips[0], clips[1]]).astype(np.float64)
     out = model.stylize(clip, "tired")

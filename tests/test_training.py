@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from reslgan import features, losses
 from reslgan.clips import Clip, write_store
+from reslgan.inference import nets
 from reslgan.kinematics import forward_kinematics
 from reslgan.models import Generator, GeneratorConfig, load_refine, load_trained, resolve_device
 from reslgan.plots import read_log
@@ -100,7 +101,7 @@ GAN_CFG = {**BASE, "gan": {"max_steps": 200, "epochs": 10000, "batch_size": 16, 
 @pytest.fixture(scope="module")
 def gan_full(shards, refined, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("gan")
-    return train_gan(shards / "index.parquet", shards / "stats.npz", refined, out / "gan.pt", out / "gan.csv",
+    return train_gan(shards / "index.parquet", shards / "stats.npz", refined, out / "gan.npz", out / "gan.csv",
                      out / "gan.png", GAN_CFG, "full", seed=5, device="cpu")  # fmt: skip
 
 
@@ -133,7 +134,9 @@ def test_gan_moves_outputs_toward_target_styles(shards, refined, gan_full) -> No
 
     untrained = load_trained(gan_full)
     torch.manual_seed(5)
-    untrained.generator = Generator(2, GeneratorConfig(**model.generator.config.to_dict())).eval()
+    fresh = Generator(2, GeneratorConfig(**model.record.generator_config)).eval()
+    untrained.generator = nets.Generator({k: v.numpy() for k, v in fresh.state_dict().items()},
+                                         fresh.config.transfer_layers)  # fmt: skip
 
     def measure(m, style: str) -> tuple[float, float]:
         out = np.stack([m.stylize(w, style) for w in neutral])
@@ -184,7 +187,7 @@ def test_variants_and_adversarial_kinds_train(shards, refined, tmp_path) -> None
         resolve_config(BASE, "no_gan")
     for variant, kind in (("no_recon", "bce"), ("no_refine", "hinge")):
         cfg = {**BASE, "gan": {"max_steps": 4, "adversarial": kind}}
-        out = tmp_path / variant / "gan.pt"
+        out = tmp_path / variant / "gan.npz"
         train_gan(shards / "index.parquet", shards / "stats.npz", refined, out, out.with_suffix(".csv"),
                   out.with_suffix(".png"), cfg, variant, seed=1, device="cpu")  # fmt: skip
         model = load_trained(out)
@@ -204,7 +207,7 @@ def test_nan_loss_stops_with_step_and_keeps_last_checkpoint(shards, refined, tmp
         return out * float("nan") if calls["n"] == 7 else out
 
     monkeypatch.setattr(losses, "refinement_loss", poisoned)
-    out = tmp_path / "gan.pt"
+    out = tmp_path / "gan.npz"
     cfg = {**BASE, "gan": {"max_steps": 20, "checkpoint_every": 5}}
     with pytest.raises(TrainingDivergedError, match=r"generator loss is nan at step 7 .*refine=nan.*step_000000005"):
         train_gan(shards / "index.parquet", shards / "stats.npz", refined, out, tmp_path / "g.csv",
@@ -259,7 +262,7 @@ out = a["out"]
 pretrain_refine(a["index"], a["stats"], out + "/refine.pt", out + "/refine.csv", out + "/refine.png", a["cfg"], 7,
                 "cpu")
 if a["gan"]:
-    train_gan(a["index"], a["stats"], out + "/refine.pt", out + "/gan.pt", out + "/gan.csv", out + "/gan.png",
+    train_gan(a["index"], a["stats"], out + "/refine.pt", out + "/gan.npz", out + "/gan.csv", out + "/gan.png",
               a["cfg"], "full", 7, "cpu")
 """
 
@@ -286,12 +289,15 @@ def test_sigkill_and_rerun_resumes_bit_identically(shards, tmp_path) -> None:
     assert [p.name for p in list_checkpoints(broken / "gan.ckpt")] == ["step_000000005.pt", "step_000000010.pt"]
     assert run(broken, None, True) == 0  # GAN resumed from step 10
 
-    for name, keys in (("refine.pt", ["refine"]), ("gan.pt", ["generator", "refine"])):
-        a, b = torch.load(whole / name, weights_only=True), torch.load(broken / name, weights_only=True)
-        for key in keys:
-            assert a[key].keys() == b[key].keys()
-            for param in a[key]:
-                assert torch.equal(a[key][param], b[key][param]), f"{name}:{key}.{param} differs after resume"
+    a, b = torch.load(whole / "refine.pt", weights_only=True), torch.load(broken / "refine.pt", weights_only=True)
+    assert a["refine"].keys() == b["refine"].keys()
+    for param in a["refine"]:
+        assert torch.equal(a["refine"][param], b["refine"][param]), f"refine.pt:{param} differs after resume"
+    with np.load(whole / "gan.npz", allow_pickle=False) as a, np.load(broken / "gan.npz", allow_pickle=False) as b:
+        assert a.files == b.files
+        for name in a.files:
+            if name != "meta":
+                assert np.array_equal(a[name], b[name]), f"gan.npz:{name} differs after resume"
     for name in ("refine.csv", "gan.csv"):
         la, lb = read_log(whole / name), read_log(broken / name)
         assert la["step"].tolist() == lb["step"].tolist() == list(range(1, 25))

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from conftest import workflow_copy
@@ -104,16 +105,19 @@ def test_shared_config_until_shards(tmp_path: Path, shared_mocap: Path) -> None:
 def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     """The CI target from a clean folder: every stage runs and results/eval holds every promised file."""
     import pyarrow.parquet as pq
-    import torch
 
     work = workflow_copy(tmp_path)
     _snakemake(work, "results/eval", "--configfile", "config/ci.yaml", timeout=1500)
     models = work / "results" / "models"
     for name in ("refine", "gan_full", "gan_no_recon", "gan_no_refine"):
-        assert (models / f"{name}.pt").is_file() and (models / f"{name}.log.csv").is_file()
+        path = models / (f"{name}.pt" if name == "refine" else f"{name}.npz")
+        assert path.is_file() and (models / f"{name}.log.csv").is_file()
         assert (models / f"{name}_curve.png").stat().st_size > 1000
-        state = torch.load(models / f"{name}.pt", weights_only=True)  # plain tensors and data only
-        assert isinstance(state, dict)
+        if name == "refine":
+            assert isinstance(torch.load(path, weights_only=True), dict)  # plain tensors and data only
+        else:
+            with np.load(path, allow_pickle=False) as z:  # plain arrays only, no pickle
+                assert "meta" in z.files
     ev = work / "results" / "eval"
     for name in ("metrics.parquet", "summary.md", "summary.csv", "report.html"):
         assert (ev / name).stat().st_size > 100, name
@@ -162,10 +166,12 @@ def test_headline_over_training_seeds(tmp_path: Path) -> None:
     proc = _snakemake(work, "results/seeds/summary.md", "--configfile", "config/ci.yaml", str(overlay), timeout=1500)
     jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))
     assert jobs["pretrain_refine_seed"] == "2" and jobs["train_gan_seed"] == "2" and jobs["evaluate_seed"] == "2"
-    a = torch.load(work / "results" / "seeds" / "0" / "models" / "gan_full.pt", weights_only=True)
-    b = torch.load(work / "results" / "seeds" / "1" / "models" / "gan_full.pt", weights_only=True)
-    assert a["meta"]["seed"] == 0 and b["meta"]["seed"] == 1
-    assert any(not torch.equal(a["generator"][k], b["generator"][k]) for k in a["generator"])  # other weights
+    from reslgan.models.record import load_model_file
+
+    a = load_model_file(work / "results" / "seeds" / "0" / "models" / "gan_full.npz")
+    b = load_model_file(work / "results" / "seeds" / "1" / "models" / "gan_full.npz")
+    assert a[0].extra["seed"] == 0 and b[0].extra["seed"] == 1
+    assert any(not np.array_equal(a[1][k], b[1][k]) for k in a[1])  # other weights
     summary = (work / "results" / "seeds" / "summary.md").read_text()
     assert "Headline over training seeds 0, 1" in summary and "±" in summary
     with open(work / "results" / "seeds" / "headline_seeds.csv") as fh:

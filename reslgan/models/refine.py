@@ -14,7 +14,6 @@ from __future__ import annotations
 import itertools
 from dataclasses import asdict, dataclass
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
