@@ -109,8 +109,8 @@ def stylize_batch(
     ``model``: a loaded model or a model file. One model load per process; each input is read and
     retargeted once for all its styles, and ``CHUNK`` inputs go through the networks together. ``jobs`` > 1
     runs that many worker processes (each loading the model file once): every input is independent, so the files
-    are the same for any ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the usual
-    ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
+    are the same for any ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the
+    usual ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
     BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
     ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
     half-written output. Unknown styles and a strength outside [0, 2] fail before any work.
