@@ -217,7 +217,8 @@ class Streamer:
             change = self._change(t)
         else:
             idx = np.clip(np.arange(t - self.lp_radius, t + self.lp_radius + 1), 0, self._refined - 1)
-            change = torch.as_tensor(self.lp_taps, dtype=torch.float32) @ torch.stack([self._change(int(i)) for i in idx])
+            taps = torch.as_tensor(self.lp_taps, dtype=torch.float32)
+            change = taps @ torch.stack([self._change(int(i)) for i in idx])
         out = x + (change if self.strength == 1.0 else self.strength * change)
         y = out.numpy().astype(np.float64) * self.model.std + self.model.mean
         if self.model.generator.config.keep_root:

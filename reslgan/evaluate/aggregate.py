@@ -68,16 +68,18 @@ def summarise(
     rows: Sequence[Mapping], fmd: Mapping[tuple[str, str, str], float], methods: Sequence[str],
     styles: Sequence[str], neutral: str,
 ) -> list[dict]:  # fmt: skip
-    """Means per method x style (all groups), and per method x group over the target styles.
+    """Means per method x style x group, and per method x group over the target styles (style ``all``).
 
     A method's FMD over several styles is the mean of its per-style FMDs.
     """
     out = []
     for method in methods:
         for style in [*styles, *([neutral] if method == "real" else [])]:
-            srows = [r for r in rows if r["method"] == method and r["style"] == style]
-            if srows:
-                out.append(summary_row(method, style, "all", srows, fmd.get((method, style, "all"), math.nan)))
+            for group in GROUPS:
+                srows = [r for r in rows if r["method"] == method and r["style"] == style
+                         and (group == "all" or r["group"] == group)]  # fmt: skip
+                if srows:
+                    out.append(summary_row(method, style, group, srows, fmd.get((method, style, group), math.nan)))
         for group in GROUPS:
             grows = [r for r in rows if r["method"] == method and r["style"] in styles
                      and (group == "all" or r["group"] == group)]  # fmt: skip
@@ -110,6 +112,48 @@ def headline_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> li
 
 
 HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:], "jitter_real")
+
+
+PER_STYLE_COLUMNS = ("group", "style", "method", "n", "SRA", "SRA_pose", "FMD", "FMD_vs_identity")
+
+
+def per_style_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> list[dict]:
+    """Per action group x target style x method: SRA, pose-only SRA, FMD and FMD as a share of identity's.
+
+    Why per style: the overall SRA hides a style that is barely transferred (a mean of 0.8 can be five styles
+    at 1.0 and one at 0), and FMD per style says whether the outputs moved towards that style's real clips.
+    """
+    by = {(r["method"], r["style"], r["group"]): r for r in summary_rows}
+    styles = list(dict.fromkeys(r["style"] for r in summary_rows if r["style"] != "all" and r["method"] != "real"))
+    out = []
+    for group in GROUPS:
+        for style in styles:
+            ident = by.get(("identity", style, group), {}).get("FMD", math.nan)
+            for method in methods:
+                r = by.get((method, style, group))
+                if r is None:
+                    continue
+                ratio = r["FMD"] / ident if ident and np.isfinite(ident) else math.nan
+                out.append({"group": group, "style": style, "method": method, "n": r["n"], "SRA": r["SRA"],
+                            "SRA_pose": r["SRA_pose"], "FMD": r["FMD"], "FMD_vs_identity": ratio})  # fmt: skip
+    return out
+
+
+STRENGTH_COLUMNS = ("strength", "group", "n", "SRA", "SRA_pose", "CRA", "jitter_ratio", "skating_ratio",
+                    "skating_input", "traj_end_err_m")  # fmt: skip
+
+
+def strength_rows(strength: float, rows: Sequence[Mapping]) -> list[dict]:
+    """One strength's rows of the strength curve: the means of ``STRENGTH_COLUMNS`` per action group."""
+    out = []
+    for group in GROUPS:
+        g = [r for r in rows if group == "all" or r["group"] == group]
+        if g:
+            out.append({"strength": strength, "group": group, "n": len(g), "SRA": mean([r["style_correct"] for r in g]),
+                        "SRA_pose": mean([r["style_pose_correct"] for r in g]),
+                        "CRA": mean([r["action_correct"] for r in g]),
+                        **{c: mean([r[c] for r in g]) for c in STRENGTH_COLUMNS[6:]}})  # fmt: skip
+    return out
 
 
 def seed_table(per_seed: Mapping[int, Sequence[Mapping]], confidence: float = 0.95) -> list[dict]:

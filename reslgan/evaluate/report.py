@@ -20,7 +20,8 @@ import numpy as np
 import yaml
 
 from reslgan.atomic import write_text
-from reslgan.evaluate.aggregate import HEADLINE_COLUMNS
+from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, STRENGTH_COLUMNS
+from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
 
@@ -189,6 +190,8 @@ class EvaluationSummary:
     deviation_max: float
     notes: list[str]
     min_style_accuracy: float = 0.8
+    per_style: list[dict] = field(default_factory=list)  # ``aggregate.per_style_rows``
+    strength: list[dict] = field(default_factory=list)  # ``aggregate.strength_rows`` of each strength
 
 
 def accuracy_lines(summary: EvaluationSummary) -> tuple[list[str], list[str]]:
@@ -237,8 +240,16 @@ def summary_markdown(summary: EvaluationSummary) -> str:
     out.append(markdown_table(summary.headline, HEADLINE_COLUMNS))
     out += ["", "## Per method and action group", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS))
+    if summary.per_style:
+        out += ["", "## Per style, walks and turns (SRA, pose-only SRA, FMD and FMD / identity's)", ""]
+        out.append(markdown_table([r for r in summary.per_style if r["group"] == "walk+turn"],
+                                  STYLE_TABLE_COLUMNS))  # fmt: skip
+    if summary.strength:
+        out += ["", "## Style strength (the full model at `--strength S`: style against content)", ""]
+        out.append(markdown_table(summary.strength, STRENGTH_COLUMNS))
     out += ["", "## Per method × style (all action groups)", ""]
-    out.append(markdown_table([r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS))
+    out.append(markdown_table([r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
+                              PER_STYLE_COLUMNS))  # fmt: skip
     out += ["", f"## Timing ({env['device']}, {env['cpu_threads']} CPU threads, torch {env['torch']})", ""]
     out.append(markdown_table(summary.timing, TIMING_COLUMNS))
     out += ["", "## Export check (positions -> IK -> BVH motion -> FK)", "",

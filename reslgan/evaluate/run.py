@@ -2,18 +2,22 @@
 
 Methods: ``reslgan`` (the full model), every other trained variant under its own name (the ablations
 ``no_recon``, ``no_refine``, ``baseline`` ...), ``identity`` (output = input: the floor of the content
-errors) and ``gram`` (Gram-matrix optimisation toward the style's real train windows, the classic
-baseline). Every method gets the same whole clips and target styles (``gram`` only the first
-``gram_max_clips`` clips, walks and turns first: it is an optimisation per clip) and goes through the same
-export as ``reslgan stylize`` (``stylize.stylize_clip`` / ``stylize.finish_clip``: IK, foot fix, IK). Real clips of
-every style are measured too (method ``real``), the reference for skating, jitter, spectra and FMD.
+errors), ``offset`` (no network: each input frame plus the style's mean local-pose offset from neutral over
+the train walks and turns, root kept: the simplest thing that could work, ``reslgan.posture``) and ``gram``
+(Gram-matrix optimisation toward the style's real train windows, the classic baseline). Every method gets the
+same whole clips and target styles (``gram`` only the first ``gram_max_clips`` clips, walks and turns first:
+it is an optimisation per clip) and goes through the same export as ``reslgan stylize``
+(``stylize.stylize_clip`` / ``stylize.finish_clip``: IK, foot fix, IK). Real clips of every style are measured
+too (method ``real``), the reference for skating, jitter, spectra and FMD.
 
-The steps live in their own modules: ``select`` (inputs), ``judges`` (classifiers), ``measure`` (one
-output -> one row), ``aggregate`` (tables, seeds), ``figures`` and ``report``. Outputs in ``out_dir``:
+The steps live in their own modules: ``select`` (inputs), ``judges`` (classifiers), ``measure`` (one output ->
+one row), ``aggregate`` (tables, seeds), ``figures`` and ``report``. Outputs in ``out_dir``:
 ``metrics.parquet`` (one row per method × style × clip, ``measure.ROW_COLUMNS``), ``summary.md`` /
 ``summary.csv`` / ``headline.csv``, ``classifiers/*.pt``, ``samples/<method>/<style>/<clip>.bvh`` (+ GIFs),
-``figures/*.png`` and ``report.html``. The ``evaluate`` config keys and defaults:
-``reslgan/presets/evaluate.yaml``.
+``figures/*.png`` and ``report.html``; ``per_style.csv`` (every method's SRA, pose-only SRA and FMD per style,
+walks+turns and runs apart) and ``strength.csv`` (the full model at each of ``evaluate.strengths``: style
+against content, so a user can pick ``reslgan stylize --strength`` knowingly). The ``evaluate`` config keys
+and defaults: ``reslgan/presets/evaluate.yaml``.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from reslgan import baselines, bvh, config, stylize
+from reslgan import baselines, bvh, config, posture, stylize
 from reslgan import features as feat
 from reslgan.atomic import write_text
 from reslgan.clips import Clip
@@ -42,7 +46,7 @@ from reslgan.shards import SPLITS, load_index, load_stats, load_windows
 from reslgan.stylize import StylizedClip
 from reslgan.train import variant_names
 
-BASELINE_METHODS = ("identity", "gram")
+BASELINE_METHODS = ("identity", "gram", "offset")
 
 
 def method_name(variant: str) -> str:
@@ -127,12 +131,14 @@ class _Evaluation:
         self.notes += [f"style {s!r} has no train windows: the style classifier cannot recognise it (its SRA is 0)"
                        for s in [self.neutral, *self.styles] if s not in judges.style.classes]  # fmt: skip
         self.refine = load_refine(self.refine_path)
+        self.offsets = self._mean_offsets(windows["train"])
         refs, ref_notes = style_references([self.neutral, *self.styles], windows["train"], judges, self.refine,
                                            self.fps, ecfg, rng)  # fmt: skip
         self.notes += ref_notes
         measure = Measurer(judges, refs, self.fps, ecfg)
 
         rows, timing, fig_outputs, gifs = self._measure_methods(inputs.clips, refs, measure)
+        strength_rows = self._strength_curve(inputs.clips, measure, rows)
         for style, (split, clips) in real.items():
             if split != inputs.split:
                 self.notes.append(f"real rows of {style!r} use its {split} clips (it has no {inputs.split} clips)")
@@ -149,6 +155,9 @@ class _Evaluation:
         aggregate.write_metrics(rows, out_dir / "metrics.parquet")
         write_text(out_dir / "summary.csv", csv_text(summary_rows, aggregate.SUMMARY_COLUMNS))
         write_text(out_dir / "headline.csv", csv_text(headline, aggregate.HEADLINE_COLUMNS))
+        per_style = aggregate.per_style_rows(summary_rows, self.methods)
+        write_text(out_dir / "per_style.csv", csv_text(per_style, aggregate.PER_STYLE_COLUMNS))
+        write_text(out_dir / "strength.csv", csv_text(strength_rows, aggregate.STRENGTH_COLUMNS))
 
         figure_list = self._figures(inputs.clips, fig_outputs, measure, summary_rows)
         env = {
@@ -162,7 +171,7 @@ class _Evaluation:
             inputs=f"{len(inputs.clips)} {inputs.split} {self.neutral!r} clips", styles=self.styles,
             methods=self.methods, fps=self.fps, timing=timing, env=env, export_max=export_max,
             deviation_max=aggregate.largest([r["export_dev_max_m"] for r in rows]), notes=self.notes,
-            min_style_accuracy=float(ecfg["min_style_accuracy"]),
+            min_style_accuracy=float(ecfg["min_style_accuracy"]), per_style=per_style, strength=strength_rows,
         )  # fmt: skip
         write_text(out_dir / "summary.md", summary_markdown(summary))
         configs = [("evaluate (resolved)", ecfg)] + ([("workflow config", self.full_config)]
@@ -198,16 +207,31 @@ class _Evaluation:
             if missing:
                 self.notes.append(f"{m}: the model does not know style(s) {missing}; those rows are absent")
 
+    def _mean_offsets(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        """The ``offset`` baseline's per-style pose offsets (63,) in metres: plain means over train walks and turns."""
+        windows, columns = train
+        walks = np.asarray([action_group(str(a)) == "walk+turn" for a in columns.get("action", [])], bool)
+        styles = np.asarray(columns.get("style", []), dtype=str)
+        known = [s for s in self.styles if np.any(walks & (styles == s))]
+        if not np.any(walks & (styles == self.neutral)) or not known:
+            return {}
+        offsets = posture.window_posture_offsets(windows[walks], styles[walks], self.neutral, known, "plain")
+        return dict(zip(known, offsets, strict=True))
+
     def _producer(self, refs: Mapping[str, StyleReference]) -> Callable[[str, Clip, str, int], StylizedClip]:
         """``produce(method, clip, style, k)``: the exported stylisation, through the same path as the CLI."""
         ecfg, fps = self.ecfg, self.fps
         fix_feet = bool(ecfg["fix_feet"])
         refine: TrainedRefine = self.refine
 
-        def produce(method: str, clip: Clip, style: str, k: int) -> StylizedClip:
+        def produce(method: str, clip: Clip, style: str, k: int, strength: float = 1.0) -> StylizedClip:
             positions = np.asarray(clip.positions, np.float64)
             if method == "identity":
                 return stylize.finish_clip(positions, positions, fps, fix_feet=False)
+            if method == "offset":
+                out = np.array(clip.features, dtype=np.float64)
+                out[:, : feat.N_POSE] += self.offsets[style]
+                return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet)
             if method == "gram":
                 out = baselines.gram_stylize(
                     refine, refine.mean, refine.std, clip.features, list(refs[style].exemplars), fps,
@@ -216,8 +240,10 @@ class _Evaluation:
                     seed=self.seed + k,
                 )  # fmt: skip
                 return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet)
-            return stylize.stylize_clip(self.trained[method], positions, fps, style, fix_feet=fix_feet)
+            return stylize.stylize_clip(self.trained[method], positions, fps, style, fix_feet=fix_feet,
+                                        strength=strength)  # fmt: skip
 
+        self._produce = produce
         return produce
 
     def _measure_methods(self, clips: list[Clip], refs: Mapping[str, StyleReference], measure: Measurer):
@@ -234,6 +260,8 @@ class _Evaluation:
         def runnable(method: str, clip: Clip, style: str) -> bool:
             if method == "gram":
                 return clip.name in gram_clips and style in refs
+            if method == "offset":
+                return style in self.offsets
             return method not in self.trained or style in self.trained[method].styles
 
         for m in self.methods:  # warm-up (first-call allocations, lazy CUDA init): timings measure the steady state
@@ -281,6 +309,29 @@ class _Evaluation:
         ]  # fmt: skip
         self.fig_clip = fig_clip
         return rows, timing_rows, fig_outputs, gifs
+
+    def _strength_curve(self, clips: list[Clip], measure: Measurer, rows: list[dict]) -> list[dict]:
+        """The full model at each of ``evaluate.strengths`` over every input x style: style against content.
+
+        Strength 1 is the model itself (its rows are reused); the others are measured the same way under the
+        method name ``reslgan@S``, which only this table shows."""
+        if "reslgan" not in self.trained:
+            return []
+        model = self.trained["reslgan"]
+        out = []
+        for strength in [float(s) for s in self.ecfg["strengths"]]:
+            if strength == 1.0:
+                srows = [r for r in rows if r["method"] == "reslgan"]
+            else:
+                name = f"reslgan@{strength:g}"
+                srows = []
+                for clip in tqdm(clips, desc=f"strength {strength:g}", unit="clip", file=sys.stderr,
+                                 disable=not self.progress, mininterval=1.0):  # fmt: skip
+                    for style in (s for s in self.styles if s in model.styles):
+                        result = self._produce("reslgan", clip, style, 0, strength)
+                        srows.append(measure(name, style, clip, Output(result.final, result.projected, result.raw)))
+            out += aggregate.strength_rows(strength, srows)
+        return out
 
     def _write_sample(self, clip: Clip, result: StylizedClip, method: str, style: str, gif: bool) -> Path | None:
         """samples/<method>/<style>/<clip>.bvh (the exported clip) and, with ``gif``, a GIF beside the input."""

@@ -28,7 +28,8 @@ REFINE_FORMAT = "reslgan-refine-v1"
 DEVICE_ENV = "RESLGAN_DEVICE"
 
 __all__ = [
-    "DEVICE_ENV", "STRENGTH_RANGE", "check_strength", "Discriminator", "DiscriminatorConfig", "Generator", "GeneratorConfig", "REFINE_MODES",
+    "DEVICE_ENV", "STRENGTH_RANGE", "check_strength",
+    "Discriminator", "DiscriminatorConfig", "Generator", "GeneratorConfig", "REFINE_MODES",
     "RefineConfig", "RefineNet", "ResidualLSTMStack", "TrainedModel", "TrainedRefine", "load_refine", "load_trained",
     "refine_output", "refine_windowed", "resolve_device", "save_refine", "save_torch", "save_trained", "torch_threads",
     "GAN_FORMAT", "REFINE_FORMAT",
@@ -175,8 +176,8 @@ class TrainedModel:
         def refine(z: torch.Tensor) -> torch.Tensor:
             return refine_windowed(self.refine, z, self.refine_window, self.refine_hop)
 
-        out = refine_output(self.refine_mode, refine, m, x, self.smooth_sigma, strength).cpu().numpy().astype(np.float64)
-        out = out * self.std + self.mean
+        out = refine_output(self.refine_mode, refine, m, x, self.smooth_sigma, strength).cpu().numpy()
+        out = out.astype(np.float64) * self.std + self.mean
         if self.generator.config.keep_root:
             out[:, ROOT] = f[:, ROOT]
         return out

@@ -1,7 +1,7 @@
 # Defaults of the `evaluate` config section (reslgan.evaluate.run.evaluate); a workflow config's `evaluate:` section
 # overrides any of them, and an unknown key is an error. The schema (workflow/schemas/config.schema.yaml) lists the
 # same keys.
-methods: [reslgan, no_recon, no_refine, identity, gram]  # trained variants are named by their variant (full: reslgan)
+methods: [reslgan, no_recon, no_refine, identity, offset, gram]  # trained variants are named by their variant (full: reslgan)
 split: test              # the neutral clips of this split are the inputs (val: to tune settings without the test split)
 neutral_style: null      # the input style (default: the full model's neutral style)
 styles: null             # target styles (default: every style the full model knows, neutral excluded)
@@ -18,6 +18,7 @@ gram_iterations: 200     # Adam iterations of the Gram baseline per clip and sty
 gram_lr: 0.03
 gram_content_weight: 1.0
 gram_style_weight: 1.0
+strengths: [0.0, 0.5, 1.0, 1.5]  # the strength curve: the full model at each --strength (strength.csv)
 gram_max_clips: 5        # the Gram baseline (the slow one) runs on the first N input clips only (walks first)
 classifier_epochs: 15    # the judges (style, pose-only style, action): at most this many epochs ...
 classifier_steps_per_epoch: 100  # ... of this many class-balanced batches

@@ -26,7 +26,6 @@ from torch.optim.lr_scheduler import LRScheduler
 
 from reslgan import losses
 from reslgan.features import N_POSE
-from reslgan.posture import window_posture_offsets
 from reslgan.models import (
     Discriminator,
     DiscriminatorConfig,
@@ -38,6 +37,7 @@ from reslgan.models import (
     save_trained,
     torch_threads,
 )
+from reslgan.posture import window_posture_offsets
 from reslgan.train import checkpoint as ck
 from reslgan.train import resolve_config, total_steps
 from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles

@@ -1,0 +1,111 @@
+"""The posture prior, the weight average of G and style strength (issue 12), checked with real values."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from reslgan.features import N_POSE
+from reslgan.models import Generator, GeneratorConfig, check_strength, refine_output
+from reslgan.posture import posture_offsets, root_descriptors, window_posture_offsets
+
+
+def _windows(n: int, speed: float, pose: float, w: int = 20) -> np.ndarray:
+    x = np.zeros((n, w, 66))
+    x[..., :N_POSE] = pose
+    x[..., 64] = speed  # forward velocity (m/s)
+    return x
+
+
+def test_plain_offset_is_the_difference_of_the_means() -> None:
+    windows = np.concatenate([_windows(4, 1.2, 0.0), _windows(3, 0.8, -0.05)])  # tired: hips 5 cm lower
+    styles = np.array(["neutral"] * 4 + ["tired"] * 3)
+    out = window_posture_offsets(windows, styles, "neutral", ["tired"], "plain")
+    assert out.shape == (1, N_POSE)
+    np.testing.assert_allclose(out, -0.05)
+    assert np.all(window_posture_offsets(windows, styles, "neutral", ["tired"], "none") == 0.0)
+
+
+def test_speed_pairing_compares_a_style_with_neutral_motion_at_the_same_speed() -> None:
+    # Neutral walks lean further forward the faster they go (pose = 0.1 * speed); the style's walk is slow and
+    # adds a constant 3 cm. Plain means mix the speed effect in; the speed-paired offset is the 3 cm alone.
+    speeds = np.array([0.6, 0.8, 1.0, 1.2, 1.4, 1.6])
+    neutral = np.concatenate([_windows(1, v, 0.1 * v) for v in speeds])
+    style = np.concatenate([_windows(1, v, 0.1 * v + 0.03) for v in (0.6, 0.8)])
+    windows = np.concatenate([neutral, style])
+    styles = np.array(["neutral"] * len(speeds) + ["old"] * 2)
+    desc = root_descriptors(windows)
+    np.testing.assert_allclose(desc[:, 0], [*speeds, 0.6, 0.8])
+    paired = posture_offsets(windows[..., :N_POSE].mean(1), desc, styles, "neutral", ["old"], "speed", k=1)
+    plain = posture_offsets(windows[..., :N_POSE].mean(1), desc, styles, "neutral", ["old"], "plain")
+    # each neutral window is paired with the nearest-speed old window: offsets 0.03 + 0.1 * (v_old - v)
+    nearest = np.array([0.6, 0.8, 0.8, 0.8, 0.8, 0.8])
+    np.testing.assert_allclose(paired[0], np.mean(0.03 + 0.1 * (nearest - speeds)))
+    np.testing.assert_allclose(plain[0], 0.03 + 0.1 * (0.7 - speeds.mean()))
+
+
+def test_offsets_name_what_is_missing() -> None:
+    windows, styles = _windows(2, 1.0, 0.0), np.array(["neutral", "neutral"])
+    with pytest.raises(ValueError, match="no windows of style 'old'"):
+        window_posture_offsets(windows, styles, "neutral", ["old"], "plain")
+    with pytest.raises(ValueError, match="no windows of the neutral style 'calm'"):
+        window_posture_offsets(windows, styles, "calm", ["neutral"], "plain")
+    with pytest.raises(ValueError, match="unknown posture prior 'mean'"):
+        window_posture_offsets(windows, styles, "neutral", ["neutral"], "mean")
+
+
+def test_generator_adds_its_style_prior_to_the_pose_only() -> None:
+    torch.manual_seed(0)
+    gen = Generator(2, GeneratorConfig(keep_root=True, enc_hidden=16, hidden=16))
+    with torch.no_grad():
+        gen.dec_linear[-1].weight.zero_()  # G's own change is zero: the output is input + prior exactly
+        prior = torch.zeros(2, N_POSE)
+        prior[1, 1] = -0.5  # style 1 lowers the hips' height (normalised units)
+        gen.posture_prior.copy_(prior)
+    x = torch.randn(3, 12, 66)
+    for sid in (0, 1):
+        out = gen(x, torch.full((3,), sid))
+        torch.testing.assert_close(out[..., :N_POSE], x[..., :N_POSE] + prior[sid], rtol=0, atol=0)
+        torch.testing.assert_close(out[..., N_POSE:], x[..., N_POSE:], rtol=0, atol=0)
+        step, _ = gen.step(x, torch.full((3,), sid))
+        torch.testing.assert_close(step, out, rtol=0, atol=1e-6)
+    assert "posture_prior" in gen.state_dict()
+
+
+def test_strength_scales_the_change_and_zero_returns_the_input() -> None:
+    torch.manual_seed(1)
+    neutral = torch.randn(40, 66)
+    motion = neutral + 0.2 * torch.sin(torch.linspace(0, 3, 40))[:, None]
+    full = refine_output("none", None, motion, neutral, 3.0)
+    np.testing.assert_array_equal(refine_output("none", None, motion, neutral, 3.0, 0.0).numpy(), neutral.numpy())
+    torch.testing.assert_close(refine_output("none", None, motion, neutral, 3.0, 1.5) - neutral,
+                               1.5 * (full - neutral), rtol=0, atol=1e-6)  # fmt: skip
+    assert refine_output("full", lambda z: z * 2, motion, neutral, 0.0, 0.0).equal(neutral)
+    assert check_strength(2) == 2.0
+    for bad in (-0.1, 2.5, float("nan")):
+        with pytest.raises(ValueError, match=r"style strength must be in \[0, 2\]"):
+            check_strength(bad)
+
+
+def test_the_published_generator_is_the_weight_average_of_the_steps() -> None:
+    from reslgan.models import RefineConfig, RefineNet
+    from reslgan.train import resolve_config
+    from reslgan.train.data import GanBatch
+    from reslgan.train.gan import GanTrainer
+
+    torch.manual_seed(0)
+    cfg = resolve_config({"preset": "ci", "gan": {"ema_decay": 0.9}})
+    refine = RefineNet(RefineConfig(channels=(8, 8)))
+    mean, std = np.zeros(66, np.float32), np.ones(66, np.float32)
+    trainer = GanTrainer(cfg, 2, refine, mean, std, torch.device("cpu"))
+    start = [p.detach().clone() for p in trainer.gen.parameters()]
+    batch = GanBatch(0, torch.randn(4, 30, 66), torch.tensor([0, 1, 0, 1]), [torch.randn(4, 30, 66)],
+                     torch.zeros(4, 30, 4))  # fmt: skip
+    trainer.step(batch)
+    for avg, p, p0 in zip(trainer.published.parameters(), trainer.gen.parameters(), start, strict=True):
+        torch.testing.assert_close(avg, 0.9 * p0 + 0.1 * p, rtol=0, atol=1e-6)
+    assert any(not torch.equal(p, p0) for p, p0 in zip(trainer.gen.parameters(), start, strict=True))
+    off = GanTrainer(resolve_config({"preset": "ci", "gan": {"ema_decay": 0.0}}), 2, refine, mean, std,
+                     torch.device("cpu"))  # fmt: skip
+    assert off.published is off.gen and "ema" not in off.state_dict()
