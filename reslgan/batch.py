@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from reslgan.models import TrainedModel, check_strength
+from reslgan.pace import pace_factor
 from reslgan.stylize import StylizeReport, check_style, clip_report, export_clip, load_model, read_input, stylize_clip
 
 
@@ -61,7 +62,7 @@ def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[t
 
 def _stylize_one_input(
     model: TrainedModel, path: Path, targets: dict[str, Path], skeleton: str | os.PathLike, fps: float | None,
-    fix_feet: bool, strength: float, threads: int | None,
+    fix_feet: bool, strength: float, pace: str | float, threads: int | None,
 ) -> tuple[list[StylizeReport], tuple[str, str] | None]:  # fmt: skip
     """One input into every style of ``targets`` (style -> output): its reports, or (input, message) on failure."""
     from reslgan.bvh import BVHError
@@ -73,7 +74,7 @@ def _stylize_one_input(
         target, dropped = read_input(path, model.fps, skeleton=skeleton)
         for style, out in targets.items():
             clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads,
-                                strength=strength)  # fmt: skip
+                                strength=strength, pace=pace)  # fmt: skip
             motion = export_clip(clip, model.fps, fps, out, str(path))
             reports.append(clip_report(clip, motion, target, dropped, style, path, out, model.fps, fix_feet, t0, []))
             t0 = time.perf_counter()
@@ -112,6 +113,7 @@ def stylize_batch(
     on_error=None,
     jobs: int = 1,
     strength: float = 1.0,
+    pace: str | float = "keep",
 ) -> BatchResult:
     """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
 
@@ -132,13 +134,15 @@ def stylize_batch(
     for style in styles:
         check_style(loaded, style)
     check_strength(strength)
+    for style in styles:
+        pace_factor(pace, style, loaded.paces)
     files, bad = collect_inputs(list(inputs))
     result = BatchResult(failed=list(bad))
     for item in bad:
         if on_error is not None:
             on_error(*item)
     targets = output_paths(files, styles, Path(out_dir))
-    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet, strength) for path in files]
+    tasks = [(path, {s: targets[(path, s)] for s in styles}, skeleton, fps, fix_feet, strength, pace) for path in files]
     bar = tqdm(total=len(files) * len(styles), desc="stylize", unit="file", disable=not progress,
                dynamic_ncols=True, mininterval=0.5)  # fmt: skip
 

@@ -117,7 +117,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     if single:
         report = stylize.stylize_file(
             args.model, styles[0], args.inputs[0], out, skeleton=args.skeleton, fix_feet=args.fix_feet,
-            preview=args.preview, fps=args.fps, strength=args.strength,
+            preview=args.preview, fps=args.fps, strength=args.strength, pace=args.pace,
         )  # fmt: skip
         print(report.summary())
         return 0
@@ -135,7 +135,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
 
     result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
                                    fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs,
-                                   strength=args.strength)  # fmt: skip
+                                   strength=args.strength, pace=args.pace)  # fmt: skip
     seconds = max(result.seconds, 1e-9)
     print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "
           f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.frames / model.fps / seconds:.0f}x "
@@ -230,6 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
     p.add_argument("--fps", type=float, default=None, help="output frame rate (default: the model's)")
     p.add_argument("--preview", help="write a side-by-side GIF (input | output); one input and one style only")
+    p.add_argument("--pace", default="keep", metavar="keep|style|X",
+                   help="timing: keep the input's (default: its velocities are kept), 'style' to play the whole clip "
+                        "at the style's walking pace measured on its training data (e.g. old ~0.7), or a playback "
+                        "speed X; the path stays the same curve and the steps keep their order")
     p.add_argument("--strength", type=float, default=1.0, metavar="S",
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")

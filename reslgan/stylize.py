@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from reslgan.models import TrainedModel, check_strength, torch_threads
+from reslgan.pace import pace_factor
 from reslgan.skeleton import CANONICAL
 from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
@@ -197,13 +198,18 @@ def stylize_clip(
     fix_feet: bool = True,
     threads: int | None = None,
     strength: float = 1.0,
+    pace: str | float = "keep",
 ) -> StylizedClip:
     """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``.
-    ``strength`` scales the change from the input (0: the input, 1: the model, up to 2)."""
+    ``strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``pace``: ``keep`` the
+    input's timing, ``style`` the style's walking pace, or a playback speed; the whole input is time-warped
+    first (``reslgan.pace``), so the clip's ``input`` is the warped one and the frame count may change."""
     from reslgan import features
+    from reslgan.pace import pace_factor, warp
 
     check_style(model, style)
     positions = _check_clip(positions, fps, model.fps)
+    positions = warp(positions, pace_factor(pace, style, model.paces))
     feats = features.encode(positions, fps)
     start = features.root_start(positions, fps)
     raw = features.decode(stylize_features(model, feats, style, threads=threads, strength=strength), fps, start)
@@ -286,6 +292,7 @@ def stylize_file(
     model: TrainedModel | None = None,
     threads: int | None = 1,
     strength: float = 1.0,
+    pace: str | float = "keep",
 ) -> StylizeReport:
     """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
 
@@ -296,13 +303,15 @@ def stylize_file(
     GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
     messages). threads: torch threads while the networks run (``reslgan.models.torch_threads``; 1 is the
     fastest for one clip, None keeps torch's setting). strength: how much of the style's change to apply
-    (0: the input, 1: the model, up to 2). Raises BVHError for an unreadable BVH,
+    (0: the input, 1: the model, up to 2). pace: keep (default), style or a playback speed (``reslgan.pace``).
+    Raises BVHError for an unreadable BVH,
     RetargetError for an unknown skeleton, ValueError for an unknown style or a file that is not a model.
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
     check_style(model, style)  # fail before reading the BVH
     check_strength(strength)
+    pace_factor(pace, style, model.paces)
     if preview is not None:
         from reslgan.preview import preview_targets
 
@@ -310,7 +319,7 @@ def stylize_file(
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     target, dropped = read_input(in_bvh, model.fps, skeleton=skeleton, fps_in=fps_in)
     clip = stylize_clip(model, target.positions, model.fps, style, fix_feet=fix_feet, threads=threads,
-                        strength=strength)  # fmt: skip
+                        strength=strength, pace=pace)  # fmt: skip
     motion = export_clip(clip, model.fps, fps, out_bvh, str(in_bvh))
     previews: list[str] = []
     if preview is not None:

@@ -147,6 +147,7 @@ class TrainedModel:
     refine_hop: int = 60
     refine_mode: str = "full"
     smooth_sigma: float = 0.0
+    paces: dict[str, float] = field(default_factory=dict)  # style -> walking pace relative to neutral (reslgan.pace)
 
     def style_id(self, style: str) -> int:
         if style not in self.styles:
@@ -212,4 +213,5 @@ def load_trained(path: Path) -> TrainedModel:
         gen, refine, styles, _to_numpy(meta["mean"]), _to_numpy(meta["std"]), str(meta["variant"]),
         meta.get("config", {}), float(meta["fps"]), str(meta["neutral"]), int(meta["refine_window"]),
         int(meta["refine_hop"]), str(mode), float(meta.get("smooth_sigma_frames", 0.0)),
+        {str(k): float(v) for k, v in meta.get("paces", {}).items()},
     )  # fmt: skip

@@ -37,7 +37,9 @@ from reslgan.models import (
     save_trained,
     torch_threads,
 )
+from reslgan.pace import style_paces
 from reslgan.posture import window_posture_offsets
+from reslgan.shards import load_index
 from reslgan.train import checkpoint as ck
 from reslgan.train import resolve_config, total_steps
 from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles
@@ -228,6 +230,10 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     if trainer.gen.n_out != prior.shape[1]:  # G predicts the root too (keep_root off): no prior on the root
         prior = np.concatenate([prior, np.zeros((len(targets), trainer.gen.n_out - prior.shape[1]))], axis=1)
     trainer.set_posture_prior(prior)
+    columns = load_index(index_path)
+    in_train = columns["split"] == "train"
+    paces = style_paces(train.windows.cpu().numpy() * train.std + train.mean, train.styles,
+                        columns["action"][in_train], neutral, targets)  # fmt: skip
 
     def step(k: int) -> dict:
         t0 = time.perf_counter()
@@ -258,6 +264,7 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
         "discriminator_config": trainer.disc.config.to_dict(), "variant": variant, "fps": float(cfg["fps"]),
         "refine_window": window, "refine_hop": int(stz["refine_hop"] or max(1, window // 2)),
         "refine_mode": trainer.refine_mode, "smooth_sigma_frames": trainer.smooth_sigma, "config": cfg, "seed": seed,
+        "paces": paces,
         "steps": n_steps, "device": str(dev),
         "stats_path": str(stats_path), "refine_path": str(refine_path), "style_counts": counts,
     }  # fmt: skip

@@ -1,0 +1,103 @@
+"""Pace: play a clip faster or slower as a whole, so the path is the same curve and the steps the same steps.
+
+Why: some styles walk at their own pace (real old walks here move at about two thirds of neutral speed).
+With the input's velocities kept (the paper's promise, and the default ``keep``), such a style can change only
+the posture. ``reslgan stylize --pace style`` first time-warps the whole input uniformly by the style's pace
+relative to neutral, measured on its training walks and stored in the model; G then stylises the slower clip.
+Only the timing changes: the root's floor path is the same curve (sampled more densely) and the feet touch down
+in the same order. A stream keeps its input's pace (it cannot wait for frames that have not come).
+
+``arc_length_path_error`` and ``touchdown_order`` are the two checks that the warp kept the content.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from reslgan.features import HIPS, ROOT
+
+#: ``--pace`` words: ``keep`` the input's timing, ``style`` the target style's pace; or a number (0.25..4).
+PACE_WORDS = ("keep", "style")
+PACE_RANGE = (0.25, 4.0)
+#: Actions whose pace is measured: the walks and turns (runs have their own pace, and few styled runs exist).
+WALK_ACTIONS = ("walk", "turn", "walk-left", "walk-right", "walk-back")
+
+
+def style_paces(raw_windows: np.ndarray, styles: np.ndarray, actions: np.ndarray, neutral: str,
+                targets: Sequence[str]) -> dict[str, float]:  # fmt: skip
+    """Each target style's walking pace relative to neutral: its walks' mean forward speed over neutral's.
+
+    ``raw_windows`` (N, W, 66) unnormalised features, ``styles`` and ``actions`` (N,) labels. A style with
+    no walks gets 1.0 (its pace is unknown, so ``--pace style`` leaves it alone).
+    """
+    forward = np.asarray(raw_windows[..., ROOT][..., 1], np.float64).mean(1)  # (N,) m/s
+    walks = np.isin(np.asarray(actions).astype(str), WALK_ACTIONS)
+    styles = np.asarray(styles).astype(str)
+    base = walks & (styles == neutral)
+    if not base.any():
+        return {s: 1.0 for s in targets}
+    ref = float(forward[base].mean())
+    return {s: (float(forward[walks & (styles == s)].mean()) / ref if (walks & (styles == s)).any() else 1.0)
+            for s in targets}  # fmt: skip
+
+
+def pace_factor(pace: str | float, style: str, paces: Mapping[str, float]) -> float:
+    """The time-warp factor of ``--pace`` for ``style``: 1 for ``keep``, the model's pace for ``style``, or the
+    number itself (playback speed: 0.5 takes twice as long). ValueError for anything else."""
+    if isinstance(pace, str) and pace in PACE_WORDS:
+        return 1.0 if pace == "keep" else float(paces.get(style, 1.0))
+    try:
+        factor = float(pace)
+    except (TypeError, ValueError):
+        raise ValueError(f"--pace must be keep, style or a number in [{PACE_RANGE[0]:g}, {PACE_RANGE[1]:g}] "
+                         f"(playback speed), got {pace!r}") from None  # fmt: skip
+    if not (PACE_RANGE[0] <= factor <= PACE_RANGE[1]):
+        raise ValueError(f"--pace {factor:g} is outside [{PACE_RANGE[0]:g}, {PACE_RANGE[1]:g}]")
+    return factor
+
+
+def warp(positions: np.ndarray, factor: float) -> np.ndarray:
+    """Positions (T, J, 3) played back at ``factor`` times the speed, at the same frame rate (linear in time).
+
+    The output has ``round((T - 1) / factor) + 1`` frames; frame k is the input at time ``k * factor`` frames,
+    so the first and last frames are the input's and every pose in between is on the input's own trajectory.
+    """
+    p = np.asarray(positions, np.float64)
+    if factor == 1.0:
+        return p
+    n = int(round((p.shape[0] - 1) / factor)) + 1
+    t = np.minimum(np.arange(n) * factor, p.shape[0] - 1)
+    lo = np.minimum(np.floor(t).astype(int), p.shape[0] - 2)
+    w = (t - lo)[:, None, None]
+    return (1.0 - w) * p[lo] + w * p[lo + 1]
+
+
+def _resample_by_length(xz: np.ndarray, n: int) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(xz, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        return np.repeat(xz[:1], n, axis=0)
+    u = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(u, s, xz[:, 0]), np.interp(u, s, xz[:, 1])], axis=1)
+
+
+def arc_length_path_error(reference: np.ndarray, output: np.ndarray, n: int = 200) -> float:
+    """Mean distance (m) between the hips' floor paths of two clips (T, J, 3), each resampled to ``n`` points
+    equally spaced along its own length: how far the output's path is from the input's as a curve, whatever the
+    timing along it."""
+    a = _resample_by_length(np.asarray(reference, np.float64)[:, HIPS][:, [0, 2]], n)
+    b = _resample_by_length(np.asarray(output, np.float64)[:, HIPS][:, [0, 2]], n)
+    return float(np.linalg.norm(a - b, axis=1).mean())
+
+
+def touchdown_order(contacts: np.ndarray) -> str:
+    """The sequence of foot touch-downs of contacts (T, 4) (LeftFoot, LeftToeBase, RightFoot, RightToeBase):
+    ``L``/``R`` for each frame a foot goes from no contact to contact, in time order, repeats merged."""
+    c = np.asarray(contacts) > 0.5
+    feet = np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
+    down = feet[1:] & ~feet[:-1]
+    events = [("L" if j == 0 else "R") for t, j in zip(*np.nonzero(down), strict=True)]
+    merged = [e for k, e in enumerate(events) if k == 0 or e != events[k - 1]]
+    return "".join(merged)
