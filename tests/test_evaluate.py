@@ -147,7 +147,7 @@ def test_evaluate_writes_every_output(evaluated: Path) -> None:
         for fig in ("fig5_time", "fig6_spectrum", "fig8_feet"):
             assert (evaluated / "figures" / f"{fig}_{style}.png").is_file(), (fig, style)
     bvhs = sorted(p.relative_to(evaluated / "samples").parts[0] for p in (evaluated / "samples").rglob("*.bvh"))
-    assert set(bvhs) == {"input", "reslgan", "no_recon", "no_refine", "identity", "gram"}
+    assert set(bvhs) == {"input", "reslgan", "no_recon", "no_refine", "identity", "offset", "gram"}
     assert len(list((evaluated / "samples").rglob("*.gif"))) == 1
     html = (evaluated / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 7 and "data:image/gif;base64," in html
@@ -156,6 +156,30 @@ def test_evaluate_writes_every_output(evaluated: Path) -> None:
     assert "style classifier:" in summary and "style_pose classifier:" in summary and "action classifier:" in summary
     assert "## Headline" in summary and "walk+turn" in summary and "skating_real" in summary
     assert not list(evaluated.rglob(".*tmp*")), "temporary files left behind"
+
+
+def test_evaluate_tables_per_style_strength_and_pace(evaluated: Path) -> None:
+    import csv
+
+    def rows(name: str) -> list[dict]:
+        with open(evaluated / name, newline="") as fh:
+            return list(csv.DictReader(fh))
+
+    per_style = rows("per_style.csv")
+    assert {(r["style"], r["method"]) for r in per_style if r["group"] == "all"} >= {
+        (s, m) for s in ("tired", "zombie") for m in ("reslgan", "identity", "offset")}
+    ident = [r for r in per_style if r["method"] == "identity" and r["group"] == "all"]
+    assert all(float(r["FMD_vs_identity"]) == 1.0 for r in ident)
+    strength = {(float(r["strength"]), r["group"]): r for r in rows("strength.csv")}
+    assert {s for s, _ in strength} == {0.0, 0.5, 1.0, 1.5}
+    # strength 0 is the input itself (then IK and the foot fix): its jitter is the input's
+    assert float(strength[(0.0, "all")]["jitter_ratio"]) == pytest.approx(1.0, abs=0.05)
+    pace = rows("pace.csv")
+    assert {r["style"] for r in pace} == {"tired", "zombie"}
+    for r in pace:
+        assert 0.25 <= float(r["pace"]) <= 4.0 and float(r["path_err_m"]) < 0.05
+    summary = (evaluated / "summary.md").read_text()
+    assert "## Per style, walks and turns" in summary and "## Style strength" in summary and "--pace style" in summary
 
 
 def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
@@ -172,10 +196,10 @@ def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
 def test_evaluate_metrics_rows(evaluated: Path) -> None:
     table = pq.read_table(evaluated / "metrics.parquet").to_pylist()
     methods = {r["method"] for r in table}
-    assert methods == {"reslgan", "no_recon", "no_refine", "identity", "gram", "real"}
+    assert methods == {"reslgan", "no_recon", "no_refine", "identity", "offset", "gram", "real"}
     inputs = sorted({r["clip"] for r in table if r["method"] == "identity"})
     assert inputs and all(c.startswith("neutral_") for c in inputs)
-    for method in ("reslgan", "no_recon", "no_refine", "identity"):
+    for method in ("reslgan", "no_recon", "no_refine", "identity", "offset"):
         rows = [r for r in table if r["method"] == method]
         assert sorted({(r["clip"], r["style"]) for r in rows}) == sorted(
             (c, s) for c in inputs for s in ("tired", "zombie")
@@ -200,7 +224,7 @@ def test_evaluate_metrics_rows(evaluated: Path) -> None:
             assert r["jitter_ratio"] == pytest.approx(1.0, abs=1e-3)
             assert r["skating_ratio"] == r["skating_input"]
             assert r["raw_bone_err_max"] < 1e-3  # retargeted input: canonical lengths up to float32 storage
-        if r["method"] == "reslgan":
+        if r["method"] in ("reslgan", "offset"):
             # the root is kept by design: the path is the input's (IK and the foot fix never move the hips)
             assert r["traj_end_err_m"] < 1e-4 and r["traj_err_m"] < 1e-4, r
         if r["method"] == "real":
@@ -211,7 +235,7 @@ def test_evaluate_metrics_rows(evaluated: Path) -> None:
     with open(evaluated / "summary.csv") as fh:
         summary = list(csv.DictReader(fh))
     overall = {r["method"]: r for r in summary if r["style"] == "all" and r["group"] == "all"}
-    assert set(overall) == {"reslgan", "no_recon", "no_refine", "identity", "gram", "real"}
+    assert set(overall) == {"reslgan", "no_recon", "no_refine", "identity", "offset", "gram", "real"}
     assert {r["group"] for r in summary if r["style"] == "all"} == {"walk+turn", "run", "all"}
     assert float(overall["identity"]["traj_err_m"]) < 1e-4
     for m in ("reslgan", "identity", "real"):

@@ -156,6 +156,21 @@ def strength_rows(strength: float, rows: Sequence[Mapping]) -> list[dict]:
     return out
 
 
+PACE_COLUMNS = ("style", "pace", "n", "SRA", "SRA_pose", "path_err_m", "path_err_max_m", "order_kept", "skating_ratio",
+                "jitter_ratio")  # fmt: skip
+
+
+def pace_row(style: str, factor: float, rows: Sequence[Mapping]) -> dict:
+    """One style's row of the pace table (the full model with ``--pace style``, walks and turns)."""
+    return {"style": style, "pace": factor, "n": len(rows), "SRA": mean([r["style_correct"] for r in rows]),
+            "SRA_pose": mean([r["style_pose_correct"] for r in rows]),
+            "path_err_m": mean([r["path_err_m"] for r in rows]),
+            "path_err_max_m": largest([r["path_err_m"] for r in rows]),
+            "order_kept": mean([r["order_kept"] for r in rows]),
+            "skating_ratio": mean([r["skating_ratio"] for r in rows]),
+            "jitter_ratio": mean([r["jitter_ratio"] for r in rows])}  # fmt: skip
+
+
 def seed_table(per_seed: Mapping[int, Sequence[Mapping]], confidence: float = 0.95) -> list[dict]:
     """Mean and ``confidence`` t-interval half-width over seeds of every headline number, per method and group.
 

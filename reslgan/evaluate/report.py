@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from reslgan.atomic import write_text
-from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, STRENGTH_COLUMNS
+from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, STRENGTH_COLUMNS
 from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
@@ -192,6 +192,7 @@ class EvaluationSummary:
     min_style_accuracy: float = 0.8
     per_style: list[dict] = field(default_factory=list)  # ``aggregate.per_style_rows``
     strength: list[dict] = field(default_factory=list)  # ``aggregate.strength_rows`` of each strength
+    pace: list[dict] = field(default_factory=list)  # ``aggregate.pace_row`` per style (``--pace style``)
 
 
 def accuracy_lines(summary: EvaluationSummary) -> tuple[list[str], list[str]]:
@@ -247,6 +248,9 @@ def summary_markdown(summary: EvaluationSummary) -> str:
     if summary.strength:
         out += ["", "## Style strength (the full model at `--strength S`: style against content)", ""]
         out.append(markdown_table(summary.strength, STRENGTH_COLUMNS))
+    if summary.pace:
+        out += ["", "## `--pace style` (walks and turns: the whole input time-warped to the style's pace first)", ""]
+        out.append(markdown_table(summary.pace, PACE_COLUMNS))
     out += ["", "## Per method × style (all action groups)", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
                               PER_STYLE_COLUMNS))  # fmt: skip

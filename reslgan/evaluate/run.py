@@ -22,6 +22,7 @@ and defaults: ``reslgan/presets/evaluate.yaml``.
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import sys
 import time
@@ -32,7 +33,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from reslgan import baselines, bvh, config, posture, stylize
+from reslgan import baselines, bvh, config, pace, posture, stylize
 from reslgan import features as feat
 from reslgan.atomic import write_text
 from reslgan.clips import Clip
@@ -139,6 +140,7 @@ class _Evaluation:
 
         rows, timing, fig_outputs, gifs = self._measure_methods(inputs.clips, refs, measure)
         strength_rows = self._strength_curve(inputs.clips, measure, rows)
+        pace_rows = self._pace_table(inputs.clips, measure)
         for style, (split, clips) in real.items():
             if split != inputs.split:
                 self.notes.append(f"real rows of {style!r} use its {split} clips (it has no {inputs.split} clips)")
@@ -158,6 +160,7 @@ class _Evaluation:
         per_style = aggregate.per_style_rows(summary_rows, self.methods)
         write_text(out_dir / "per_style.csv", csv_text(per_style, aggregate.PER_STYLE_COLUMNS))
         write_text(out_dir / "strength.csv", csv_text(strength_rows, aggregate.STRENGTH_COLUMNS))
+        write_text(out_dir / "pace.csv", csv_text(pace_rows, aggregate.PACE_COLUMNS))
 
         figure_list = self._figures(inputs.clips, fig_outputs, measure, summary_rows)
         env = {
@@ -172,6 +175,7 @@ class _Evaluation:
             methods=self.methods, fps=self.fps, timing=timing, env=env, export_max=export_max,
             deviation_max=aggregate.largest([r["export_dev_max_m"] for r in rows]), notes=self.notes,
             min_style_accuracy=float(ecfg["min_style_accuracy"]), per_style=per_style, strength=strength_rows,
+            pace=pace_rows,
         )  # fmt: skip
         write_text(out_dir / "summary.md", summary_markdown(summary))
         configs = [("evaluate (resolved)", ecfg)] + ([("workflow config", self.full_config)]
@@ -224,7 +228,8 @@ class _Evaluation:
         fix_feet = bool(ecfg["fix_feet"])
         refine: TrainedRefine = self.refine
 
-        def produce(method: str, clip: Clip, style: str, k: int, strength: float = 1.0) -> StylizedClip:
+        def produce(method: str, clip: Clip, style: str, k: int, strength: float = 1.0,
+                    pace: str = "keep") -> StylizedClip:  # fmt: skip
             positions = np.asarray(clip.positions, np.float64)
             if method == "identity":
                 return stylize.finish_clip(positions, positions, fps, fix_feet=False)
@@ -241,7 +246,7 @@ class _Evaluation:
                 )  # fmt: skip
                 return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet)
             return stylize.stylize_clip(self.trained[method], positions, fps, style, fix_feet=fix_feet,
-                                        strength=strength)  # fmt: skip
+                                        strength=strength, pace=pace)  # fmt: skip
 
         self._produce = produce
         return produce
@@ -332,6 +337,29 @@ class _Evaluation:
                         srows.append(measure(name, style, clip, Output(result.final, result.projected, result.raw)))
             out += aggregate.strength_rows(strength, srows)
         return out
+
+    def _pace_table(self, clips: list[Clip], measure: Measurer) -> list[dict]:
+        """The full model with ``--pace style`` on the walks and turns, per style: style recognised, and whether the
+        warp kept the content (path error after arc-length alignment, touch-down order; ``reslgan.pace``)."""
+        if "reslgan" not in self.trained or not self.ecfg["pace_table"]:
+            return []
+        model, fps = self.trained["reslgan"], self.fps
+        walks = [c for c in clips if action_group(c.action) == "walk+turn"]
+        rows = []
+        for style in (s for s in self.styles if s in model.styles):
+            srows = []
+            for clip in walks:
+                result = self._produce("reslgan", clip, style, 0, 1.0, "style")
+                warped = dataclasses.replace(clip, name=f"{clip.name}@pace", positions=result.input,
+                                             features=feat.encode(result.input, fps),
+                                             contacts=feat.foot_contacts(result.input, fps))  # fmt: skip
+                row = measure("reslgan@pace", style, warped, Output(result.final, result.projected, result.raw))
+                row["path_err_m"] = pace.arc_length_path_error(clip.positions, result.final)
+                row["order_kept"] = float(pace.touchdown_order(feat.foot_contacts(clip.positions, fps))
+                                          == pace.touchdown_order(feat.foot_contacts(result.final, fps)))  # fmt: skip
+                srows.append(row)
+            rows.append(aggregate.pace_row(style, pace.pace_factor("style", style, model.paces), srows))
+        return rows
 
     def _write_sample(self, clip: Clip, result: StylizedClip, method: str, style: str, gif: bool) -> Path | None:
         """samples/<method>/<style>/<clip>.bvh (the exported clip) and, with ``gif``, a GIF beside the input."""

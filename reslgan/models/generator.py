@@ -8,7 +8,8 @@ All recurrent layers run over the whole clip, so any length T works (training wi
 
 ``keep_root`` (off in the paper's form) keeps content by construction rather than by a loss weight: the
 decoder predicts only the 63 local-pose values; the three root channels (turning, forward, sideways
-velocity) are the input's, so the path and the speed are the input's exactly.
+velocity) are the input's, and so is the hips' horizontal offset from the root, so the path and the speed are
+the input's exactly.
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-from reslgan.features import N_POSE
+from reslgan.features import HIPS, N_POSE
+
+#: The hips' local x and z feature channels: the hips' horizontal offset from the root, zero in every clip.
+HIPS_HORIZONTAL = (3 * HIPS, 3 * HIPS + 2)
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,13 @@ class Generator(nn.Module):
         # same speed (reslgan.posture), so a style that is a large sustained change of posture (old, tired) need
         # not be grown out of a near-identity start against the terms that keep the change small and slow.
         self.register_buffer("posture_prior", torch.zeros(n_styles, self.n_out))
+        # With keep_root the hips' horizontal offset from the root (zero by the features' definition) is the
+        # input's too, so the path is the input's exactly, not only its root channels. Not saved: it follows
+        # from keep_root.
+        mask = torch.ones(self.n_out)
+        if cfg.keep_root:
+            mask[list(HIPS_HORIZONTAL)] = 0.0
+        self.register_buffer("change_mask", mask, persistent=False)
 
     def forward(self, x: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
         """``x`` (B, T, 66) normalised features, ``style`` (B,) long style ids -> (B, T, 66)."""
@@ -97,7 +108,7 @@ class Generator(nn.Module):
     def _add(self, x: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
         if self.n_out == x.shape[-1]:
             return x + delta
-        return torch.cat([x[..., : self.n_out] + delta, x[..., self.n_out :]], dim=-1)
+        return torch.cat([x[..., : self.n_out] + delta * self.change_mask, x[..., self.n_out :]], dim=-1)
 
     def step(self, x: torch.Tensor, style: torch.Tensor, state: list | None = None) -> tuple[torch.Tensor, list]:
         """``forward`` for the next frames of a stream: ``x`` (B, t, 66) continuing the clip whose LSTM states are

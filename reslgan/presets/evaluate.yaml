@@ -19,6 +19,7 @@ gram_lr: 0.03
 gram_content_weight: 1.0
 gram_style_weight: 1.0
 strengths: [0.0, 0.5, 1.0, 1.5]  # the strength curve: the full model at each --strength (strength.csv)
+pace_table: true         # also stylise the walks and turns with --pace style (pace.csv)
 gram_max_clips: 5        # the Gram baseline (the slow one) runs on the first N input clips only (walks first)
 classifier_epochs: 15    # the judges (style, pose-only style, action): at most this many epochs ...
 classifier_steps_per_epoch: 100  # ... of this many class-balanced batches

@@ -206,6 +206,7 @@ properties:
       gram_content_weight: {type: number}
       gram_style_weight: {type: number}
       strengths: {type: array, items: {type: number, minimum: 0, maximum: 2}}
+      pace_table: {type: boolean}
       gram_max_clips: {type: integer}
       classifier_epochs: {type: integer}
       classifier_steps_per_epoch: {type: integer}
