@@ -52,6 +52,8 @@ SIDEWAYS = TURN + 2
 FACING_SIGMA_S = 4.0 / 60.0
 
 HIPS = CANONICAL.index("Hips")
+#: The hips' local x and z feature channels: the hips' horizontal offset from the root, zero in every clip.
+HIPS_HORIZONTAL = (3 * HIPS, 3 * HIPS + 2)
 _LEFT_UP_LEG, _RIGHT_UP_LEG = CANONICAL.index("LeftUpLeg"), CANONICAL.index("RightUpLeg")
 _LEFT_ARM, _RIGHT_ARM = CANONICAL.index("LeftArm"), CANONICAL.index("RightArm")
 #: Ankle (Foot) and toe (ToeBase) joints, left then right; contact columns are (LA, LT, RA, RT).

@@ -28,6 +28,7 @@ import numpy as np
 
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
+from reslgan.pace import pace_factor
 from reslgan.skeleton import CANONICAL
 from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
@@ -183,14 +184,21 @@ def stylize_clips(
     *,
     fix_feet: bool = True,
     strength: float = 1.0,
+    pace: str | float = "keep",
 ) -> list[StylizedClip]:
     """Stylise canonical clips (each (T_i, 21, 3), at the model's ``fps``), clip i into ``styles[i]``, the
-    networks running on all of them together (``TrainedModel.stylize_many``); see ``finish_clip``."""
+    networks running on all of them together (``TrainedModel.stylize_many``); see ``finish_clip``.
+
+    ``strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``pace``: ``keep`` the
+    input's timing, ``style`` the style's walking pace, or a playback speed; each input is time-warped as a whole
+    first (``reslgan.pace``), so a clip's ``input`` is the warped one and its frame count may change."""
     from reslgan import features
+    from reslgan.pace import warp
 
     for style in styles:
         check_style(model, style)
-    clips = [_check_clip(p, fps, model.fps) for p in clips]
+    clips = [warp(_check_clip(p, fps, model.fps), pace_factor(pace, s, model.paces))
+             for p, s in zip(clips, styles, strict=True)]  # fmt: skip
     feats = [features.encode(p, fps) for p in clips]
     outs = model.stylize_many(feats, list(styles), strength)
     return [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet)
@@ -199,11 +207,10 @@ def stylize_clips(
 
 def stylize_clip(
     model: TrainedModel, positions: np.ndarray, fps: float, style: str, *, fix_feet: bool = True,
-    strength: float = 1.0,
+    strength: float = 1.0, pace: str | float = "keep",
 ) -> StylizedClip:  # fmt: skip
-    """Stylise canonical positions (T, 21, 3) at the model's ``fps``; see ``StylizedClip`` and ``finish_clip``.
-    ``strength`` scales the change from the input (0: the input, 1: the model, up to 2)."""
-    return stylize_clips(model, [positions], fps, [style], fix_feet=fix_feet, strength=strength)[0]
+    """Stylise canonical positions (T, 21, 3) at the model's ``fps``: ``stylize_clips`` of one clip."""
+    return stylize_clips(model, [positions], fps, [style], fix_feet=fix_feet, strength=strength, pace=pace)[0]
 
 
 def stylize_positions(
@@ -276,7 +283,7 @@ class FileJob:
 
 def stylize_files(
     model: TrainedModel, jobs: list[FileJob], *, skeleton: str | os.PathLike = "auto", fps: float | None = None,
-    fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0,
+    fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0, pace: str | float = "keep",
 ) -> tuple[list[tuple[StylizedClip, StylizeReport]], list[tuple[Path, Exception]]]:  # fmt: skip
     """read -> ``stylize_clips`` -> ``export_clip`` for many inputs, each into its styles, the networks running on
     all of them at once. Returns (clip, report) per written file and (input, error) per input that failed (an
@@ -299,7 +306,7 @@ def stylize_files(
     items = [(k, style) for k, (job, *_) in enumerate(read) for style in job.outputs]
     t0 = time.perf_counter()
     clips = stylize_clips(model, [read[k][1].positions for k, _ in items], model.fps, [s for _, s in items],
-                          fix_feet=fix_feet, strength=strength)  # fmt: skip
+                          fix_feet=fix_feet, strength=strength, pace=pace)  # fmt: skip
     share = (time.perf_counter() - t0) / max(1, len(items))  # the batched network time, shared out per file
     done: list[tuple[StylizedClip, StylizeReport]] = []
     bad: set[int] = set()
@@ -334,6 +341,7 @@ def stylize_file(
     preview: str | os.PathLike | None = None,
     model: TrainedModel | None = None,
     strength: float = 1.0,
+    pace: str | float = "keep",
 ) -> StylizeReport:
     """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
 
@@ -343,20 +351,22 @@ def stylize_file(
     fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
     GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
     messages). strength: how much of the style's change to apply (0: the input, 1: the model, up to 2).
-    Raises BVHError for an unreadable BVH, RetargetError for an unknown skeleton, ValueError for an unknown
+    pace: keep (default), style or a playback speed (``reslgan.pace``). Raises BVHError for an unreadable BVH,
+    RetargetError for an unknown skeleton, ValueError for an unknown
     style or a file that is not a model.
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
     check_style(model, style)  # fail before reading the BVH
     check_strength(strength)
+    pace_factor(pace, style, model.paces)
     if preview is not None:
         from reslgan.preview import preview_targets
 
         preview_targets(preview)  # an unwritable preview path fails before any work
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     done, failed = stylize_files(model, [FileJob(in_bvh, {style: out_bvh})], skeleton=skeleton, fps=fps,
-                                 fps_in=fps_in, fix_feet=fix_feet, strength=strength)  # fmt: skip
+                                 fps_in=fps_in, fix_feet=fix_feet, strength=strength, pace=pace)  # fmt: skip
     if failed:
         raise failed[0][1]
     clip, report = done[0]

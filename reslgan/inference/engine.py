@@ -60,6 +60,11 @@ class TrainedModel:
         return self.record.config
 
     @property
+    def paces(self) -> dict[str, float]:
+        """Style -> walking pace relative to neutral, measured on the training walks (``reslgan.pace``)."""
+        return self.record.paces
+
+    @property
     def keep_root(self) -> bool:
         return bool(self.record.generator_config.get("keep_root", False))
 
@@ -174,4 +179,5 @@ def load_trained(path: str | Path) -> TrainedModel:
     """The GAN model file at ``path`` loaded for inference (no torch); ValueError naming the file if not one."""
     record, gen, ref = load_model_file(path)
     n_transfer = int(record.generator_config.get("transfer_layers", 2))
-    return TrainedModel(record, nets.Generator(gen, n_transfer), nets.Refine(ref, record.refine_config))
+    keep_root = bool(record.generator_config.get("keep_root", False))
+    return TrainedModel(record, nets.Generator(gen, n_transfer, keep_root), nets.Refine(ref, record.refine_config))

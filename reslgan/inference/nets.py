@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from reslgan.features import HIPS_HORIZONTAL
+
 State = list[tuple[np.ndarray, np.ndarray]]
 
 
@@ -65,7 +67,7 @@ class Generator:
     """``models.generator.Generator`` in numpy: encoder, residual transfer LSTMs with the style embedding,
     decoder, posture prior, and the input added back (only to the pose when G keeps the root)."""
 
-    def __init__(self, w: dict, n_transfer: int) -> None:
+    def __init__(self, w: dict, n_transfer: int, keep_root: bool = False) -> None:
         self.enc = (Linear(w, "enc_linear.0."), Linear(w, "enc_linear.2."))
         self.lstms = [LSTM(w, "enc_lstm.", 0), LSTM(w, "enc_lstm.", 1)]
         self.lstms += [LSTM(w, f"transfer.layers.{k}.") for k in range(n_transfer)]
@@ -75,6 +77,10 @@ class Generator:
         self.prior = np.asarray(w["posture_prior"], dtype=np.float32)
         self.n_out = self.prior.shape[1]
         self.n_transfer = n_transfer
+        # keep_root: the hips' horizontal offset from the root is the input's too (features.HIPS_HORIZONTAL)
+        self.mask = np.ones(self.n_out, np.float32)
+        if keep_root and self.n_out < 66:
+            self.mask[list(HIPS_HORIZONTAL)] = 0.0
 
     def zero_state(self, batch: int) -> State:
         return [lstm.zero_state(batch) for lstm in self.lstms]
@@ -94,7 +100,7 @@ class Generator:
             h = h + y if 2 <= k < 2 + self.n_transfer else y
         delta = self.dec[1](_leaky(self.dec[0](h))) + self.prior[style][:, None, :]
         out = x.copy()
-        out[..., : self.n_out] += delta
+        out[..., : self.n_out] += delta if self.n_out == x.shape[-1] else delta * self.mask
         return out, new
 
 

@@ -45,6 +45,7 @@ class ModelRecord:
     refine_hop: int = 60
     refine_mode: str = "full"  # reslgan.inference.output.REFINE_MODES
     smooth_sigma_frames: float = 0.0
+    paces: dict = field(default_factory=dict)  # style -> walking pace relative to neutral (reslgan.pace)
     config: dict = field(default_factory=dict)  # the resolved training config
     extra: dict = field(default_factory=dict)  # provenance: seed, steps, device, data and refine paths, counts
     kind: str = "gan"
@@ -56,6 +57,7 @@ class ModelRecord:
         self.std = np.asarray(self.std, dtype=np.float32)
         self.fps, self.refine_window, self.refine_hop = float(self.fps), int(self.refine_window), int(self.refine_hop)
         self.smooth_sigma_frames = float(self.smooth_sigma_frames)
+        self.paces = {str(k): float(v) for k, v in self.paces.items()}
 
     @classmethod
     def from_meta(cls, meta: dict) -> ModelRecord:
