@@ -244,7 +244,7 @@ def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
     class SlidingModel:
         """A stand-in 'network' whose output is the input slid back and forth: stylize_clip's fix_feet path."""
 
-        styles, fps = ["slide"], FPS
+        styles, fps, paces = ["slide"], FPS, {}
 
         def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
             return [features.encode(_slide(features.decode(f, FPS)), FPS) for f in clips]

@@ -169,8 +169,10 @@ def test_gan_log_curve_checkpoints_and_files_load_weights_only(refined, gan_full
     sidecar = json.loads(ckpts[-1].with_suffix(".json").read_text())
     assert sidecar["step"] == 200 and sidecar["seed"] == 5 and sidecar["variant"] == "full"
     assert sidecar["styles"] == ["tired", "zombie"] and len(sidecar["mean"]) == 66 and sidecar["device"] == "cpu"
-    for path in [gan_full, refined, *ckpts, *list_checkpoints(checkpoint_dir(refined))]:
+    for path in [refined, *ckpts, *list_checkpoints(checkpoint_dir(refined))]:
         assert isinstance(torch.load(path, weights_only=True), dict), path
+    with np.load(gan_full, allow_pickle=False) as arrays:  # the model file: pickle-free npz
+        assert "meta" in arrays and "generator/posture_prior" in arrays
     state = torch.load(ckpts[-1], weights_only=True)
     assert {"generator", "discriminator", "opt_g", "opt_d", "sched_g", "rng", "step"} <= set(state)
 
