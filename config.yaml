@@ -9,7 +9,7 @@ on_bad_input: skip      # skip: bad files go to data/rejects.tsv and the run goe
 data_jobs: 2            # the catalogue is split into this many prepare jobs (each batches many files)
 gpu: 1                  # GPU rules ask for resources gpu=1 (give --resources gpu=N to share N cards)
 styles: null            # keep only these styles (null: all); others are listed in the rejects table
-variants: [full, no_recon, no_refine]   # GAN variants to train and compare (reslgan/presets/variants.yaml has more)
+variants: [full, no_recon, with_refine]   # GAN variants to train and compare (reslgan/presets/variants.yaml has more)
 seeds: [0, 1, 2]        # training seeds of the headline table (target results/seeds/summary.md; not part of results/eval)
 
 source: cmu             # cmu | bvh_dir | synthetic

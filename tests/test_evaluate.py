@@ -126,7 +126,7 @@ def evaluated(tmp_path_factory) -> Path:
                              root / "models" / "refine_curve.png", base, seed=0,
                              device="cpu")  # fmt: skip
     models = {}
-    for variant in ("full", "no_recon", "no_refine"):
+    for variant in ("full", "no_recon", "with_refine"):
         out = root / "models" / f"gan_{variant}.npz"
         models[variant] = train_gan(index, stats, refine, out, out.with_name(f"gan_{variant}.log.csv"),
                                     out.with_name(f"gan_{variant}_curve.png"), base,
@@ -147,7 +147,7 @@ def test_evaluate_writes_every_output(evaluated: Path) -> None:
         for fig in ("fig5_time", "fig6_spectrum", "fig8_feet"):
             assert (evaluated / "figures" / f"{fig}_{style}.png").is_file(), (fig, style)
     bvhs = sorted(p.relative_to(evaluated / "samples").parts[0] for p in (evaluated / "samples").rglob("*.bvh"))
-    assert set(bvhs) == {"input", "reslgan", "no_recon", "no_refine", "identity", "offset", "gram"}
+    assert set(bvhs) == {"input", "reslgan", "no_recon", "with_refine", "identity", "offset", "gram"}
     assert len(list((evaluated / "samples").rglob("*.gif"))) == 1
     html = (evaluated / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 7 and "data:image/gif;base64," in html
@@ -196,10 +196,10 @@ def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
 def test_evaluate_metrics_rows(evaluated: Path) -> None:
     table = pq.read_table(evaluated / "metrics.parquet").to_pylist()
     methods = {r["method"] for r in table}
-    assert methods == {"reslgan", "no_recon", "no_refine", "identity", "offset", "gram", "real"}
+    assert methods == {"reslgan", "no_recon", "with_refine", "identity", "offset", "gram", "real"}
     inputs = sorted({r["clip"] for r in table if r["method"] == "identity"})
     assert inputs and all(c.startswith("neutral_") for c in inputs)
-    for method in ("reslgan", "no_recon", "no_refine", "identity", "offset"):
+    for method in ("reslgan", "no_recon", "with_refine", "identity", "offset"):
         rows = [r for r in table if r["method"] == method]
         assert sorted({(r["clip"], r["style"]) for r in rows}) == sorted(
             (c, s) for c in inputs for s in ("tired", "zombie")
@@ -235,7 +235,7 @@ def test_evaluate_metrics_rows(evaluated: Path) -> None:
     with open(evaluated / "summary.csv") as fh:
         summary = list(csv.DictReader(fh))
     overall = {r["method"]: r for r in summary if r["style"] == "all" and r["group"] == "all"}
-    assert set(overall) == {"reslgan", "no_recon", "no_refine", "identity", "offset", "gram", "real"}
+    assert set(overall) == {"reslgan", "no_recon", "with_refine", "identity", "offset", "gram", "real"}
     assert {r["group"] for r in summary if r["style"] == "all"} == {"walk+turn", "run", "all"}
     assert float(overall["identity"]["traj_err_m"]) < 1e-4
     for m in ("reslgan", "identity", "real"):

@@ -179,15 +179,17 @@ def test_gan_log_curve_checkpoints_and_files_load_weights_only(refined, gan_full
 
 def test_variants_and_adversarial_kinds_train(shards, refined, tmp_path) -> None:
     no_recon = resolve_config(BASE, "no_recon")["gan"]["weights"]
-    assert all(no_recon[k] == 0 for k in losses.RECONSTRUCTION_TERMS) and no_recon["refine"] == 5.0
-    no_refine = resolve_config(BASE, "no_refine")
-    assert no_refine["gan"]["weights"]["refine"] == 0 and no_refine["stylize"]["refine_mode"] == "none"
+    assert all(no_recon[k] == 0 for k in losses.RECONSTRUCTION_TERMS) and no_recon["refine"] == 0.0
+    default = resolve_config(BASE)
+    assert default["gan"]["weights"]["refine"] == 0 and default["stylize"]["refine_mode"] == "none"
+    with_refine = resolve_config(BASE, "with_refine")
+    assert with_refine["gan"]["weights"]["refine"] == 5.0 and with_refine["stylize"]["refine_mode"] == "delta"
     baseline = resolve_config(BASE, "baseline")
     assert not baseline["generator"]["keep_root"] and baseline["discriminator"]["inputs"] == "all"
-    assert variant_names()[:3] == ("full", "no_recon", "no_refine")
-    with pytest.raises(ValueError, match="full, no_recon, no_refine"):
+    assert variant_names()[:3] == ("full", "no_recon", "with_refine")
+    with pytest.raises(ValueError, match="full, no_recon, with_refine"):
         resolve_config(BASE, "no_gan")
-    for variant, kind in (("no_recon", "bce"), ("no_refine", "hinge")):
+    for variant, kind in (("no_recon", "bce"), ("with_refine", "hinge")):
         cfg = {**BASE, "gan": {"max_steps": 4, "adversarial": kind}}
         out = tmp_path / variant / "gan.npz"
         train_gan(shards / "index.parquet", shards / "stats.npz", refined, out, out.with_suffix(".csv"),

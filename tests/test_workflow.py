@@ -109,7 +109,7 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     work = workflow_copy(tmp_path)
     _snakemake(work, "results/eval", "--configfile", "config/ci.yaml", timeout=1500)
     models = work / "results" / "models"
-    for name in ("refine", "gan_full", "gan_no_recon", "gan_no_refine"):
+    for name in ("refine", "gan_full", "gan_no_recon", "gan_with_refine"):
         path = models / (f"{name}.pt" if name == "refine" else f"{name}.npz")
         assert path.is_file() and (models / f"{name}.log.csv").is_file()
         assert (models / f"{name}_curve.png").stat().st_size > 1000
@@ -122,7 +122,7 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
     for name in ("metrics.parquet", "summary.md", "summary.csv", "report.html"):
         assert (ev / name).stat().st_size > 100, name
     methods = set(pq.read_table(ev / "metrics.parquet").column("method").to_pylist())
-    assert {"reslgan", "no_recon", "no_refine", "identity", "gram"} <= methods
+    assert {"reslgan", "no_recon", "with_refine", "identity", "gram"} <= methods
     figures = {p.name for p in (ev / "figures").glob("*.png")}
     assert {"fig7_ablation.png", "metrics_by_method.png", "training_curves.png"} <= figures
     assert any(n.startswith("fig5_time_") for n in figures) and any(n.startswith("fig6_spectrum_") for n in figures)

@@ -22,7 +22,8 @@ from reslgan.skeleton import CANONICAL
 TRUNK_JOINTS = ("Hips", "Spine", "Neck1", "Head")
 #: Fixed colours per method so every figure reads the same.
 METHOD_COLOURS = {
-    "input": "#000000", "real": "#000000", "reslgan": "#d62728", "no_recon": "#ff7f0e", "no_refine": "#9467bd",
+    "input": "#000000", "real": "#000000", "reslgan": "#d62728", "no_recon": "#ff7f0e", "with_refine": "#9467bd",
+    "offset": "#9edae5",
     "identity": "#7f7f7f", "gram": "#2ca02c", "baseline": "#1f77b4", "no_keep_root": "#8c564b", "no_pose_d": "#e377c2",
     "no_pairing": "#bcbd22", "no_feet": "#17becf", "no_smooth": "#aec7e8", "reslgan before foot fix": "#f7a6a6",
 }  # fmt: skip
@@ -155,7 +156,7 @@ def grouped_bars(
 ) -> Path:
     """One panel per metric (column, label), one bar per method, from per-method summary rows.
 
-    Used for Fig. 7 (the ablation: full vs no_recon vs no_refine) and the all-methods bar chart.
+    Used for Fig. 7 (the ablation: full vs no_recon vs with_refine) and the all-methods bar chart.
     Missing or NaN values are left as gaps with "n/a".
     """
     by_method = {str(r["method"]): r for r in rows}

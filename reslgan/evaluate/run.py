@@ -1,7 +1,7 @@
 """The evaluation stage: stylise the neutral clips of one split with every method and measure them.
 
 Methods: ``reslgan`` (the full model), every other trained variant under its own name (the ablations
-``no_recon``, ``no_refine``, ``baseline`` ...), ``identity`` (output = input: the floor of the content
+``no_recon``, ``with_refine``, ``baseline`` ...), ``identity`` (output = input: the floor of the content
 errors), ``offset`` (no network: each input frame plus the style's mean local-pose offset from neutral over
 the train walks and turns, root kept: the simplest thing that could work, ``reslgan.posture``) and ``gram``
 (Gram-matrix optimisation toward the style's real train windows, the classic baseline). Every method gets the

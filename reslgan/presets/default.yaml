@@ -46,7 +46,7 @@ gan:
   adversarial_on: output
   weights:
     adversarial: 1.0
-    refine: 5.0
+    refine: 0.0           # R is not part of the default model (variant with_refine: the paper's R, in delta mode)
     root_velocity: 5.0
     trajectory: 0.5
     bone_length: 1000.0
@@ -61,5 +61,5 @@ gan:
 stylize:
   refine_window: null
   refine_hop: null
-  refine_mode: delta
+  refine_mode: none       # output = input + low-passed change of G; R pretrained only for with_refine and gram
   smooth_sigma_frames: 3.0

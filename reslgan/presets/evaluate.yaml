@@ -1,7 +1,7 @@
 # Defaults of the `evaluate` config section (reslgan.evaluate.run.evaluate); a workflow config's `evaluate:` section
 # overrides any of them, and an unknown key is an error. The schema (workflow/schemas/config.schema.yaml) lists the
 # same keys.
-methods: [reslgan, no_recon, no_refine, identity, offset, gram]  # trained variants are named by their variant (full: reslgan)
+methods: [reslgan, no_recon, with_refine, identity, offset, gram]  # trained variants are named by their variant (full: reslgan)
 split: test              # the neutral clips of this split are the inputs (val: to tune settings without the test split)
 neutral_style: null      # the input style (default: the full model's neutral style)
 styles: null             # target styles (default: every style the full model knows, neutral excluded)
@@ -30,7 +30,7 @@ classifier_width: 64
 min_style_accuracy: 0.8  # below this (on real test windows) the summary and report warn that SRA means little
 fmd_max_windows: 1024    # cap on real reference windows per style for FMD
 sample_clips: 1          # input clips per method x style written as BVH under samples/ (walks and turns first)
-sample_gif_methods: [reslgan, no_recon, no_refine, gram]  # which of those get a side-by-side GIF
+sample_gif_methods: [reslgan, no_recon, with_refine, offset, gram]  # which of those get a side-by-side GIF
 sample_gif_styles: 3     # GIFs for the first N target styles only (a GIF takes ~1 s and ~0.5-1 MB)
 gif_seconds: 6.0
 gif_fps: 10.0

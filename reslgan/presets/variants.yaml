@@ -5,15 +5,17 @@ full: {}
 no_recon:
   gan: {weights: {root_velocity: 0.0, trajectory: 0.0, bone_length: 0.0, joint_velocity: 0.0,
                   change_acceleration: 0.0, foot_contact: 0.0, foot_height: 0.0}}
-no_refine:
-  gan: {weights: {refine: 0.0}}
-  stylize: {refine_mode: none}
+# the refine net as the previous default had it (R refines the change, refinement loss 5): no longer the default,
+# because without it the output skates and jitters less over seeds (docs/results.md)
+with_refine:
+  gan: {weights: {refine: 5.0}}
+  stylize: {refine_mode: delta}
 # Res-LGAN as published: none of the content switches (root predicted by G, D sees the root velocities, random real
 # windows, no foot terms, no low-pass, R(M) as the output, D on M)
 baseline:
-  generator: {keep_root: false}
+  generator: {keep_root: false, posture_prior: none}
   discriminator: {inputs: all}
-  gan: {pairing: random, adversarial_on: raw, weights: {foot_contact: 0.0, foot_height: 0.0}}
+  gan: {pairing: random, adversarial_on: raw, ema_decay: 0.0, weights: {refine: 5.0, foot_contact: 0.0, foot_height: 0.0}}
   stylize: {refine_mode: full, smooth_sigma_frames: 0.0}
 # one content switch off at a time
 no_keep_root:

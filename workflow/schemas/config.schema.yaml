@@ -16,7 +16,7 @@ properties:
   variants:
     type: array
     minItems: 1
-    items: {enum: [full, no_recon, no_refine, baseline, no_keep_root, no_pose_d, no_pairing, no_feet, no_smooth, no_prior, no_ema]}
+    items: {enum: [full, no_recon, with_refine, baseline, no_keep_root, no_pose_d, no_pairing, no_feet, no_smooth, no_prior, no_ema]}
   source: {enum: [cmu, bvh_dir, synthetic]}
   download:
     type: object
