@@ -117,7 +117,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     if single:
         report = stylize.stylize_file(
             args.model, styles[0], args.inputs[0], out, skeleton=args.skeleton, fix_feet=args.fix_feet,
-            preview=args.preview, fps=args.fps, strength=args.strength,
+            preview=args.preview, fps=args.fps, strength=args.strength, pace=args.pace,
         )  # fmt: skip
         print(report.summary())
         return 0
@@ -129,13 +129,16 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     model = stylize.load_model(args.model)
 
     def report_error(path: str, message: str) -> None:
-        from tqdm import tqdm
-
+        try:
+            from tqdm import tqdm
+        except ImportError:  # the inference install has no tqdm (and no bar to write around)
+            print(f"error: {message}", file=sys.stderr)
+            return
         tqdm.write(f"error: {message}", file=sys.stderr)
 
     result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
                                    fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs,
-                                   strength=args.strength)  # fmt: skip
+                                   strength=args.strength, pace=args.pace)  # fmt: skip
     seconds = max(result.seconds, 1e-9)
     print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "
           f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.frames / model.fps / seconds:.0f}x "
@@ -224,12 +227,16 @@ def build_parser() -> argparse.ArgumentParser:
                        "OUTDIR/<style>/<input name>.bvh; a bad input is reported and skipped, and the exit status is "
                        "2 at the end if any failed.")
     p.add_argument("inputs", nargs="*", metavar="INPUT", help="input BVH file(s) or folder(s)")
-    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.pt)")
+    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.npz)")
     p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
     p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
     p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
     p.add_argument("--fps", type=float, default=None, help="output frame rate (default: the model's)")
     p.add_argument("--preview", help="write a side-by-side GIF (input | output); one input and one style only")
+    p.add_argument("--pace", default="keep", metavar="keep|style|X",
+                   help="timing: keep the input's (default: its velocities are kept), 'style' to play the whole clip "
+                        "at the style's walking pace measured on its training data (e.g. old ~0.7), or a playback "
+                        "speed X; the path stays the same curve and the steps keep their order")
     p.add_argument("--strength", type=float, default=1.0, metavar="S",
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")

@@ -60,8 +60,8 @@ def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
     index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
     cfg = {"preset": "ci"}
     pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
-    train_gan(index, stats, root / "refine.pt", root / "gan.pt", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
-    return root / "gan.pt"
+    train_gan(index, stats, root / "refine.pt", root / "gan.npz", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
+    return root / "gan.npz"
 
 
 def workflow_copy(tmp_path: Path) -> Path:
@@ -124,8 +124,8 @@ def evaluated(tmp_path_factory) -> Path:
         refine = pretrain_refine(index, stats, root / "models" / "refine.pt", root / "models" / "refine.log.csv",
                                  root / "models" / "refine_curve.png", base, seed=0, device="cpu")  # fmt: skip
         models = {}
-        for variant in ("full", "no_recon", "no_refine"):
-            out = root / "models" / f"gan_{variant}.pt"
+        for variant in ("full", "no_recon", "with_refine"):
+            out = root / "models" / f"gan_{variant}.npz"
             models[variant] = train_gan(index, stats, refine, out, out.with_name(f"gan_{variant}.log.csv"),
                                         out.with_name(f"gan_{variant}_curve.png"), base,
                                         variant, seed=0, device="cpu")  # fmt: skip

@@ -26,7 +26,8 @@ import yaml
 
 from reslgan.atomic import write_text
 from reslgan.evaluate import goals as goals_table
-from reslgan.evaluate.aggregate import HEADLINE_COLUMNS
+from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, STRENGTH_COLUMNS
+from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
 from reslgan.skeleton import CANONICAL
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
@@ -101,6 +102,8 @@ COLUMN_UNITS: dict[str, tuple[str, str]] = {
     "export_bone_err_max": ("bone err. exported", "m"), "export_dev_max_m": ("export deviation", "m"),
     "spectral_dist": ("spectral dist.", "m"), "gram_dist": ("Gram dist.", ""), "ms": ("time", "ms"),
     "ms_per_clip": ("time per clip", "ms"), "frames_per_s": ("frames/s", ""), "accuracy": ("accuracy", "%"),
+    "FMD_vs_identity": ("FMD / identity's", "%"), "path_err_m": ("path error (arc length)", "cm"),
+    "path_err_max_m": ("path error, max", "cm"), "order_kept": ("touch-down order kept", "%"), "pace": ("pace", "x"),
 }  # fmt: skip
 
 
@@ -212,6 +215,9 @@ class EvaluationSummary:
     deviation_max: float
     notes: list[str]
     min_style_accuracy: float = 0.8
+    per_style: list[dict] = field(default_factory=list)  # ``aggregate.per_style_rows``
+    strength: list[dict] = field(default_factory=list)  # ``aggregate.strength_rows`` of each strength
+    pace: list[dict] = field(default_factory=list)  # ``aggregate.pace_row`` per style (``--pace style``)
 
 
 @dataclass
@@ -364,8 +370,19 @@ def summary_markdown(summary: EvaluationSummary) -> str:
     out.append(markdown_table(summary.headline, HEADLINE_COLUMNS))
     out += ["", "## Per method and action group", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS))
+    if summary.per_style:
+        out += ["", "## Per style, walks and turns (SRA, pose-only SRA, FMD and FMD / identity's)", ""]
+        out.append(markdown_table([r for r in summary.per_style if r["group"] == "walk+turn"],
+                                  STYLE_TABLE_COLUMNS))  # fmt: skip
+    if summary.strength:
+        out += ["", "## Style strength (the full model at `--strength S`: style against content)", ""]
+        out.append(markdown_table(summary.strength, STRENGTH_COLUMNS))
+    if summary.pace:
+        out += ["", "## `--pace style` (walks and turns: the whole input time-warped to the style's pace first)", ""]
+        out.append(markdown_table(summary.pace, PACE_COLUMNS))
     out += ["", "## Per method × style (all action groups)", ""]
-    out.append(markdown_table([r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS))
+    out.append(markdown_table([r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
+                              PER_STYLE_COLUMNS))  # fmt: skip
     out += ["", f"## Timing ({env['device']}, {env['cpu_threads']} CPU threads, torch {env['torch']})", ""]
     out.append(markdown_table(summary.timing, TIMING_COLUMNS))
     out += ["", "## Export check (positions -> IK -> BVH motion -> FK)", "",
@@ -420,12 +437,24 @@ def render_report(
               note="Means over target styles and clips, walks and turns apart from runs; skating and jitter of the "
                    "output beside its input's and real clips'."),
         table("Per method and action group", [r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS),
-        table("Per method × style", [r for r in summary.rows if r["style"] != "all"], PER_STYLE_COLUMNS),
+        table("Per style, walks and turns", [r for r in summary.per_style if r["group"] == "walk+turn"],
+              STYLE_TABLE_COLUMNS, folded=False,
+              note="Every style on its own: an overall SRA can hide one style that is barely transferred. "
+                   "FMD_vs_identity: the outputs' FMD to the style's real clips as a share of the input's."),
+        table("Style strength", summary.strength, STRENGTH_COLUMNS,
+              note="The default model at reslgan stylize --strength S: 0 is the input, 1 the model; style against "
+                   "content (jitter, skating, CRA)."),
+        table("--pace style", summary.pace, PACE_COLUMNS,
+              note="Walks and turns time-warped as a whole to the style's walking pace before G: path error after "
+                   "arc-length alignment, and the share of clips whose foot touch-downs keep their order."),
+        table("Per method × style", [r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
+              PER_STYLE_COLUMNS),
         *(table(t.title, t.rows, t.columns, note=t.note) for t in extra_tables),
         table("Timing", summary.timing, TIMING_COLUMNS,
               note=f"{env['device']}, {env['cpu_threads']} CPU threads, torch {env['torch']}, python "
                    f"{env.get('python', '?')}; whole evaluation {env.get('total_s', math.nan):.0f} s."),
     ]  # fmt: skip
+    tables = [t for t in tables if t.cells]  # a section with nothing measured (no full model, say) is left out
     columns = ["style"] + [k for k in (data_counts[0] if data_counts else {}) if k != "style"]
     return _template().render(
         title=title, summary=summary, warnings=warnings, method=method, groups=VERDICT_GROUPS, verdict=lines,

@@ -16,7 +16,7 @@ properties:
   variants:
     type: array
     minItems: 1
-    items: {enum: [full, no_recon, no_refine, baseline, no_keep_root, no_pose_d, no_pairing, no_feet, no_smooth, no_prior, no_ema]}
+    items: {enum: [full, no_recon, with_refine, baseline, no_keep_root, no_pose_d, no_pairing, no_feet, no_smooth, no_prior, no_ema]}
   source: {enum: [cmu, bvh_dir, synthetic]}
   download:
     type: object
@@ -205,6 +205,8 @@ properties:
       gram_lr: {type: number}
       gram_content_weight: {type: number}
       gram_style_weight: {type: number}
+      strengths: {type: array, items: {type: number, minimum: 0, maximum: 2}}
+      pace_table: {type: boolean}
       gram_max_clips: {type: integer}
       classifier_epochs: {type: integer}
       classifier_steps_per_epoch: {type: integer}
