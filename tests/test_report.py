@@ -33,7 +33,7 @@ def _rows(**reslgan) -> dict:
 def test_goals_table_is_the_issue_list() -> None:
     assert [g.key for g in GOALS] == ["style", "style_pose", "action", "fmd", "path", "skating", "jitter", "bones"]
     by = {g.key: g for g in GOALS}
-    assert by["style"].threshold == 0.85 and by["style"].comparison == ">=" and by["style"].unit == "%"
+    assert by["style"].threshold == 0.90 and by["style"].comparison == ">=" and by["style"].unit == "%"
     assert by["skating"].reference == {"columns": ["skating_real", "skating_input"], "combine": "max"}
     assert by["path"].threshold == 0.05 and by["bones"].threshold == 1e-6
 
@@ -140,7 +140,7 @@ def test_seed_summary_has_the_verdict(evaluated: Path, tmp_path: Path) -> None:
     assert "## Verdict: reslgan (means over the seeds; goals: reslgan/evaluate/goals.yaml)" in text
     sra = next(r["SRA"] for r in read_headline(evaluated) if r["method"] == "reslgan" and r["group"] == "walk+turn")
     row = next(line for line in text.splitlines() if line.startswith("| style recognised (SRA) |"))
-    assert f"{quantity(sra, '%')} ({'met' if sra >= 0.85 else 'not met'})" in row
+    assert f"{quantity(sra, '%')} ({'met' if sra >= 0.90 else 'not met'})" in row
     bones = next(line for line in text.splitlines() if line.startswith("| exported bone-length error |"))
     assert "n/a (n/a)" in bones  # not a headline column: not claimed either way
 

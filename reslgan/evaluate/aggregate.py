@@ -225,7 +225,77 @@ def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_
             markdown_table(shown, ["method", "group", "seeds", *HEADLINE_COLUMNS[3:]]),
             *verdict_markdown({(r["method"], r["group"]): r for r in rows}, [r["method"] for r in rows],
                               "means over the seeds")]  # fmt: skip
+    per_style = {int(s): read_csv_rows(Path(d) / "per_style.csv") for s, d in zip(seeds, eval_dirs, strict=True)
+                 if (Path(d) / "per_style.csv").is_file()}  # fmt: skip
+    if per_style:
+        style_rows = seed_style_rows(per_style)
+        text += ["", "## Per style, walks and turns (means over the seeds; then each seed's value)", "",
+                 f"Goals per style for reslgan: SRA ≥ {PER_STYLE_GOALS['SRA']:.2f}, pose-only SRA ≥ "
+                 f"{PER_STYLE_GOALS['SRA_pose']:.2f} and not below the mean-offset baseline's (offset). "
+                 "FMD_vs_identity: FMD to the style's real clips as a share of the input's.", "",
+                 markdown_table(style_rows, SEED_STYLE_COLUMNS)]  # fmt: skip
+    spread = [r for r in rows if r["method"] == "reslgan" and r["group"] == "walk+turn"]
+    if spread and len(seeds) > 1:
+        per_seed = {int(s): {r["method"] + r["group"]: r for r in read_headline(Path(d))}
+                    for s, d in zip(seeds, eval_dirs, strict=True)}  # fmt: skip
+        lines = []
+        for col in ("SRA", "SRA_pose"):
+            values = [per_seed[int(s)]["reslganwalk+turn"][col] for s in seeds]
+            worst = max(abs(v - spread[0][col]) for v in values)
+            lines.append(f"- {col}: per seed {' / '.join(f'{v:.2f}' for v in values)}, mean {spread[0][col]:.2f}, "
+                         f"largest distance from the mean {worst:.2f} ({'within' if worst <= 0.05 + 1e-9 else 'outside'} "
+                         "± 0.05)")
+        text += ["", "## How much the seed matters (reslgan, walks and turns)", "", *lines]
     write_text(summary_md, "\n".join(text))
+
+
+#: The per-style goals over seeds (issue 12): every style's mean SRA and pose-only SRA, and no style's pose-only
+#: SRA below the mean-offset baseline's.
+PER_STYLE_GOALS = {"SRA": 0.80, "SRA_pose": 0.70}
+SEED_STYLE_COLUMNS = ("style", "method", "seeds", "SRA", "SRA_pose", "FMD_vs_identity", "SRA_seeds", "SRA_pose_seeds",
+                      "verdict")  # fmt: skip
+
+
+def read_csv_rows(path: Path) -> list[dict]:
+    """A CSV the evaluation wrote, numbers as floats where they parse."""
+    import csv
+
+    def num(v: str) -> object:
+        try:
+            return float(v)
+        except ValueError:
+            return v
+
+    with open(path, newline="") as fh:
+        return [{k: num(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def seed_style_rows(per_seed: Mapping[int, Sequence[Mapping]], group: str = "walk+turn",
+                    baseline: str = "offset") -> list[dict]:  # fmt: skip
+    """Per style x method over seeds (``per_style.csv`` of each seed, one action group): the means, each seed's
+    value, and for the default model the per-style verdict (``PER_STYLE_GOALS``, and not below ``baseline``'s
+    pose-only SRA)."""
+    keys = list(dict.fromkeys((r["style"], r["method"]) for rows in per_seed.values() for r in rows
+                              if r["group"] == group))  # fmt: skip
+    out = []
+    for style, method in keys:
+        vals = {c: [r[c] for rows in per_seed.values() for r in rows
+                    if r["group"] == group and r["style"] == style and r["method"] == method]
+                for c in ("SRA", "SRA_pose", "FMD_vs_identity")}  # fmt: skip
+        out.append({"style": style, "method": method, "seeds": len(vals["SRA"]),
+                    **{c: mean(v) for c, v in vals.items()},
+                    "SRA_seeds": " / ".join(f"{v:.2f}" for v in vals["SRA"]),
+                    "SRA_pose_seeds": " / ".join(f"{v:.2f}" for v in vals["SRA_pose"]), "verdict": ""})  # fmt: skip
+    base = {r["style"]: r for r in out if r["method"] == baseline}
+    for r in out:
+        if r["method"] != "reslgan":
+            continue
+        misses = [f"{c} < {g:.2f}" for c, g in PER_STYLE_GOALS.items() if not r[c] >= g]
+        b = base.get(r["style"])
+        if b is not None and not r["SRA_pose"] >= b["SRA_pose"]:
+            misses.append(f"pose-only below {baseline} ({b['SRA_pose']:.2f})")
+        r["verdict"] = "met" if not misses else "not met: " + ", ".join(misses)
+    return out
 
 
 def _with_interval(value: float, half: float) -> str:

@@ -10,21 +10,23 @@
 #   reference   {columns: [a, b], combine: max|min} (the same row's columns) or {method: M, column: c} (method M's
 #               row of the same group), times an optional factor
 #   goal        how the goal reads (the README and the tables quote it)
+# The style goals are issue 12's (overall SRA >= 0.90, pose-only >= 0.85; per style the seed summary asks
+# SRA >= 0.80 and pose-only >= 0.70, see aggregate.PER_STYLE_GOALS).
 #   unit        how the value is shown: "%" (a share, shown x 100), "cm" (metres, shown x 100), "m", "x", ""
 goals:
   - key: style
     label: style recognised (SRA)
     column: SRA
     comparison: ">="
-    threshold: 0.85
-    goal: "≥ 85 %"
+    threshold: 0.90
+    goal: "≥ 90 %"
     unit: "%"
   - key: style_pose
     label: style recognised by the pose-only judge
     column: SRA_pose
     comparison: ">="
-    threshold: 0.80
-    goal: "≥ 80 %"
+    threshold: 0.85
+    goal: "≥ 85 %"
     unit: "%"
   - key: action
     label: action kept (CRA)
