@@ -242,9 +242,9 @@ def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_
         for col in ("SRA", "SRA_pose"):
             values = [per_seed[int(s)]["reslganwalk+turn"][col] for s in seeds]
             worst = max(abs(v - spread[0][col]) for v in values)
+            within = "within" if worst <= 0.05 + 1e-9 else "outside"
             lines.append(f"- {col}: per seed {' / '.join(f'{v:.2f}' for v in values)}, mean {spread[0][col]:.2f}, "
-                         f"largest distance from the mean {worst:.2f} ({'within' if worst <= 0.05 + 1e-9 else 'outside'} "
-                         "± 0.05)")
+                         f"largest distance from the mean {worst:.2f} ({within} ± 0.05)")
         text += ["", "## How much the seed matters (reslgan, walks and turns)", "", *lines]
     write_text(summary_md, "\n".join(text))
 
