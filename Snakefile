@@ -1,6 +1,8 @@
 # Res-LGAN motion style transfer: download → parse/retarget/features → shards → refine net → GAN → evaluation.
 # Run `snakemake -j2 results/eval` (or `make eval`); overlays: --configfile config/ci.yaml | config/shared.yaml.
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
+
+from reslgan.config import workflow_config
 
 min_version("9")
 
@@ -8,7 +10,9 @@ min_version("9")
 configfile: "config.yaml"
 
 
-validate(config, "workflow/schemas/config.schema.yaml")
+# Defaults, types and checks come from reslgan/presets/*.yaml (the schema, workflow/schemas/config.schema.yaml, is
+# generated from them): command-line values are typed by it, then the whole config is validated before any job.
+config.update(workflow_config(config))
 
 
 include: "workflow/rules/common.smk"

@@ -58,8 +58,8 @@ def build_model(preset: str, feats: np.ndarray, styles: list[str], path: Path):
     meta = {"styles": styles, "neutral": "neutral", "mean": feats.mean(0).tolist(),
             "std": np.maximum(feats.std(0), 1e-3).tolist(), "generator_config": gen_cfg.to_dict(),
             "refine_config": ref_cfg.to_dict(), "variant": "full", "fps": FPS, "refine_window": 120,
-            "refine_hop": 60, "refine_mode": cfg["stylize"]["refine_mode"],
-            "smooth_sigma_frames": cfg["stylize"]["smooth_sigma_frames"]}  # fmt: skip
+            "refine_hop": 60, "refine_mode": cfg["inference"]["refine_mode"],
+            "smooth_sigma_frames": cfg["inference"]["smooth_sigma_frames"]}  # fmt: skip
     save_trained(path, Generator(len(styles), gen_cfg), RefineNet(ref_cfg), meta)
     return load_trained(path)
 

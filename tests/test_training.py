@@ -176,7 +176,7 @@ def test_variants_and_adversarial_kinds_train(shards, refined, tmp_path) -> None
     no_recon = resolve_config(BASE, "no_recon")["gan"]["weights"]
     assert all(no_recon[k] == 0 for k in losses.RECONSTRUCTION_TERMS) and no_recon["refine"] == 5.0
     no_refine = resolve_config(BASE, "no_refine")
-    assert no_refine["gan"]["weights"]["refine"] == 0 and no_refine["stylize"]["refine_mode"] == "none"
+    assert no_refine["gan"]["weights"]["refine"] == 0 and no_refine["inference"]["refine_mode"] == "none"
     baseline = resolve_config(BASE, "baseline")
     assert not baseline["generator"]["keep_root"] and baseline["discriminator"]["inputs"] == "all"
     assert variant_names()[:3] == ("full", "no_recon", "no_refine")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import workflow_copy
+from conftest import REPO, workflow_copy
 
 from reslgan.shards import load_index
 
@@ -24,11 +24,18 @@ def _snakemake(work: Path, *args: str, timeout: float = 900) -> subprocess.Compl
     env_path = f"{SNAKEMAKE.parent}:{Path('/usr/bin')}:{Path('/bin')}"
     proc = subprocess.run(
         [str(SNAKEMAKE), "-j2", *args], cwd=work, capture_output=True, text=True, timeout=timeout,
-        env={"PATH": env_path, "HOME": str(work), "PYTHONHASHSEED": "0"},
+        env={"PATH": env_path, "HOME": str(work), "PYTHONHASHSEED": "0", "PYTHONPATH": str(REPO)},
     )  # fmt: skip
     if proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-6000:]}")
     return proc
+
+
+def _planned(proc: subprocess.CompletedProcess) -> dict[str, int]:
+    """The jobs a dry run plans, from its job-stats table (rule -> count)."""
+    jobs = {rule: int(n) for rule, n in re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M)}
+    jobs.pop("total", None)
+    return jobs
 
 
 @pytest.mark.parametrize("overlay", [None, "config/ci.yaml", "config/shared.yaml"])
@@ -37,7 +44,8 @@ def test_lint_finds_only_the_justified_conda_note(tmp_path: Path, overlay: str |
     work = workflow_copy(tmp_path)
     args = [str(SNAKEMAKE), "--lint"] + (["--configfile", overlay] if overlay else [])
     proc = subprocess.run(args, cwd=work, capture_output=True, text=True, timeout=120,
-                          env={"PATH": f"{SNAKEMAKE.parent}:/usr/bin:/bin", "HOME": str(work)})  # fmt: skip
+                          env={"PATH": f"{SNAKEMAKE.parent}:/usr/bin:/bin", "HOME": str(work),
+                               "PYTHONPATH": str(REPO)})  # fmt: skip
     findings = [line.strip() for line in (proc.stdout + proc.stderr).splitlines() if line.strip().startswith("* ")]
     assert findings, "expected the documented conda finding"
     assert set(findings) == {"* Specify a conda environment or container for each rule.:"}, findings
@@ -54,6 +62,23 @@ def test_ci_config_until_shards(tmp_path: Path) -> None:
     # nothing to do on a rerun
     proc = _snakemake(work, "-n", "--configfile", "config/ci.yaml", "--until", "shards")
     assert re.search(r"^total\s+0$", proc.stdout + proc.stderr, re.M), proc.stdout + proc.stderr
+
+
+def test_an_edit_reruns_only_the_rules_that_use_its_section(tmp_path: Path) -> None:
+    """A gan key (typed from --config strings) plans the GAN only, a refine key the refine net and the GAN again."""
+    work = workflow_copy(tmp_path)
+    _snakemake(work, "--configfile", "config/ci.yaml", "--until", "pretrain_refine")
+    refine = torch.load(work / "results" / "models" / "refine.pt", weights_only=True)
+    assert set(refine["meta"]["config"]) == {"fps", "refine"}  # its identity and metadata hold no gan keys
+    target = ["results/models/gan_full.pt", "-n", "--configfile", "config/ci.yaml"]
+    assert _planned(_snakemake(work, *target)) == {"train_gan": 1}
+    for gan_edit in ("train={gan: {epochs: 3, lr_g: 5.0e-4}}", "train={generator: {hidden: 8}, inference: {}}",
+                     "evaluate={gram_iterations: 3}"):  # fmt: skip
+        assert _planned(_snakemake(work, *target, "--config", gan_edit)) == {"train_gan": 1}, gan_edit
+    assert _planned(_snakemake(work, *target, "--config", "train={refine: {epochs: 3}}")) == {
+        "pretrain_refine": 1, "train_gan": 1}  # fmt: skip
+    with pytest.raises(AssertionError, match=r"train\.gan\.epochs: 'three' is not of type"):
+        _snakemake(work, *target, "--config", "train={gan: {epochs: three}}")
 
 
 def test_bad_file_is_rejected_or_stops_the_run(tmp_path: Path) -> None:
@@ -130,9 +155,7 @@ def test_ci_target_results_eval_end_to_end(tmp_path: Path) -> None:
 
     # -R train_gan reruns the GANs and what depends on them, nothing upstream
     proc = _snakemake(work, "results/eval", "-n", "--configfile", "config/ci.yaml", "-R", "train_gan")
-    jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))
-    jobs.pop("total", None)
-    assert jobs == {"train_gan": "3", "evaluate": "1"}, jobs
+    assert _planned(proc) == {"train_gan": 3, "evaluate": 1}
 
     # A library of clips stylised by the workflow: every input into every style, a bad file reported and skipped
     library = work / "library"

@@ -7,11 +7,11 @@ refine:
   kernel: 5
   pool: 2
   dropout: 0.1
-  upsample: linear
+  upsample: !choice [linear, nearest]
   batch_size: 32
   lr: 1.0e-3
-  epochs: 40
-  max_steps: 1200
+  epochs: !spec {default: 40, type: [integer, "null"], minimum: 1}
+  max_steps: !spec {default: 1200, type: [integer, "null"], minimum: 1}
   val_every: 100
   checkpoint_every: 200
   keep_checkpoints: 2
@@ -21,12 +21,12 @@ generator:
   transfer_layers: 2
   output_init_scale: 0.1
   keep_root: true
-  posture_prior: speed    # G starts from each style's mean pose offset from neutral at the same speed (none: off)
+  posture_prior: !choice [speed, none, plain]  # G starts from each style's mean pose offset from neutral at the same speed (none: off)
 discriminator:
   channels: 64
   kernel: 5
   layers: 2
-  inputs: pose
+  inputs: !choice [pose, all]
 gan:
   batch_size: 32
   lr_g: 2.0e-4
@@ -34,16 +34,16 @@ gan:
   rmsprop_alpha: 0.99
   decay_start_epoch: 20
   lr_gamma: 0.97
-  epochs: 1000
-  max_steps: 1200
+  epochs: !spec {default: 1000, type: [integer, "null"], minimum: 1}
+  max_steps: !spec {default: 1200, type: [integer, "null"], minimum: 1}
   d_steps: 1
-  adversarial: wgan-gp
+  adversarial: !choice [wgan-gp, bce, hinge]
   gp_weight: 10.0
   drift_weight: 1.0e-3
-  pairing: speed
+  pairing: !choice [speed, random]
   pairing_k: 16
-  ema_decay: 0.995        # the saved G is this average of its weights over steps (0: the last step's weights)
-  adversarial_on: output
+  ema_decay: !spec {default: 0.995, minimum: 0, exclusiveMaximum: 1}  # the saved G is this average of its weights over steps (0: the last step's weights)
+  adversarial_on: !choice [output, raw]
   weights:
     adversarial: 1.0
     refine: 5.0
@@ -58,8 +58,8 @@ gan:
   min_windows_per_style: 8
   checkpoint_every: 250
   keep_checkpoints: 2
-stylize:
-  refine_window: null
-  refine_hop: null
-  refine_mode: delta
+inference:  # baked into the model file: how `reslgan stylize` and the evaluation run it
+  refine_window: !spec {default: null, type: [integer, "null"], minimum: 1}
+  refine_hop: !spec {default: null, type: [integer, "null"], minimum: 1}
+  refine_mode: !choice [delta, full, none]
   smooth_sigma_frames: 3.0

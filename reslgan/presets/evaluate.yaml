@@ -1,11 +1,11 @@
 # Defaults of the `evaluate` config section (reslgan.evaluate.run.evaluate); a workflow config's `evaluate:` section
-# overrides any of them, and an unknown key is an error. The schema (workflow/schemas/config.schema.yaml) lists the
-# same keys.
+# overrides any of them, and an unknown key is an error. The schema (workflow/schemas/config.schema.yaml) is
+# generated from this file (reslgan/config.py).
 methods: [reslgan, no_recon, no_refine, identity, gram]  # trained variants are named by their variant (full: reslgan)
-split: test              # the neutral clips of this split are the inputs (val: to tune settings without the test split)
-neutral_style: null      # the input style (default: the full model's neutral style)
-styles: null             # target styles (default: every style the full model knows, neutral excluded)
-max_clips: null          # cap on the input clips (null: all)
+split: !choice [test, val, train]  # the neutral clips of this split are the inputs (val: to tune settings without the test split)
+neutral_style: !spec {default: null, type: ["null", string]}  # the input style (default: the full model's neutral style)
+styles: !spec {default: null, type: ["null", array], items: {type: string}}  # target styles (default: every style the full model knows, neutral excluded)
+max_clips: !spec {default: null, type: ["null", integer], minimum: 1}  # cap on the input clips (null: all)
 fix_feet: true           # pin the feet during the input's contacts, as `reslgan stylize` does by default
 traj_window_s: 4.0       # window of the root-trajectory errors (s)
 skating_height_m: 0.05   # contact: toe below its rest height + this in two consecutive frames
@@ -34,6 +34,6 @@ gif_seconds: 6.0
 gif_fps: 10.0
 gif_dpi: 60
 report_max_gifs: 8       # GIFs embedded in report.html (all of them are in samples/)
-figure_clip: null        # which input clip (index) Figs. 5 and 8 show; null: the first walk or turn
+figure_clip: !spec {default: null, type: ["null", integer], minimum: 0}  # which input clip (index) Figs. 5 and 8 show; null: the first walk or turn
 device: auto             # auto: RESLGAN_DEVICE, else CUDA when present, else CPU (gram always runs on the CPU)
 training_logs: {}        # name -> CSV; default: <model stem>.log.csv beside each model file

@@ -7,14 +7,14 @@ no_recon:
                   change_acceleration: 0.0, foot_contact: 0.0, foot_height: 0.0}}
 no_refine:
   gan: {weights: {refine: 0.0}}
-  stylize: {refine_mode: none}
+  inference: {refine_mode: none}
 # Res-LGAN as published: none of the content switches (root predicted by G, D sees the root velocities, random real
 # windows, no foot terms, no low-pass, R(M) as the output, D on M)
 baseline:
   generator: {keep_root: false}
   discriminator: {inputs: all}
   gan: {pairing: random, adversarial_on: raw, weights: {foot_contact: 0.0, foot_height: 0.0}}
-  stylize: {refine_mode: full, smooth_sigma_frames: 0.0}
+  inference: {refine_mode: full, smooth_sigma_frames: 0.0}
 # one content switch off at a time
 no_keep_root:
   generator: {keep_root: false}
@@ -26,7 +26,7 @@ no_pairing:
 no_feet:
   gan: {weights: {foot_contact: 0.0, foot_height: 0.0}}
 no_smooth:
-  stylize: {smooth_sigma_frames: 0.0}
+  inference: {smooth_sigma_frames: 0.0}
 # the posture-style switches (issue 12), one at a time
 no_prior:
   generator: {posture_prior: none}

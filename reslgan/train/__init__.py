@@ -1,9 +1,9 @@
 """Training configuration: presets and variants (YAML files in ``reslgan/presets``), and their validation.
 
 A training config is a plain dict (the ``train`` section of config.yaml) with sections ``refine``,
-``generator``, ``discriminator``, ``gan`` and ``stylize``; ``preset`` picks the base values
-(``default``, ``paper`` or ``ci``: ``reslgan/presets/<name>.yaml``, which may start from another
-preset with ``base:``) and every other key overrides one of them. A GAN ``variant``
+``generator``, ``discriminator``, ``gan`` and ``inference``; ``preset`` picks the base values
+(``default``: ``reslgan/presets/default.yaml``; ``paper`` or ``ci``: the ``train`` section of
+``reslgan/presets/<name>.yaml`` over it) and every other key overrides one of them. A GAN ``variant``
 (``reslgan/presets/variants.yaml``) is one more set of overrides on top. Unknown keys are an error
 naming the dotted key, so a typo never silently trains with a default. docs/training_config.md
 explains every key.
@@ -16,7 +16,7 @@ from functools import cache
 
 from reslgan import config
 
-PRESET_NAMES = ("default", "paper", "ci")
+PRESET_NAMES = config.PRESET_NAMES
 
 
 class TrainingDivergedError(RuntimeError):
@@ -33,11 +33,10 @@ def merge(base: dict, override: dict, where: str = "") -> dict:
 
 @cache
 def _preset(name: str) -> dict:
-    if name not in PRESET_NAMES:
-        raise ValueError(f"unknown training preset {name!r}; choose one of {', '.join(PRESET_NAMES)}")
-    data = config.preset_file(name)
-    base = data.pop("base", None)
-    return data if base is None else merge(_preset(str(base)), data, "")
+    try:
+        return config.training_preset(name)
+    except ValueError as exc:
+        raise ValueError(f"{exc}; see docs/training_config.md") from None
 
 
 def preset(name: str) -> dict:
@@ -51,7 +50,7 @@ def _variants() -> dict:
 
 def variant_names() -> tuple[str, ...]:
     """Every GAN variant ``reslgan/presets/variants.yaml`` defines, ``full`` first."""
-    return tuple(_variants())
+    return config.variant_names()
 
 
 def resolve_config(cfg: dict | None, variant: str | None = None) -> dict:

@@ -9,7 +9,7 @@ learning rate is constant for ``decay_start_epoch`` epochs then decays by ``lr_g
 epoch is one pass over the neutral train windows.
 
 What D judges and the losses act on (``gan.adversarial_on``): ``raw`` is G's output M (the paper);
-``output`` is the motion a user gets, ``refine_output(stylize.refine_mode, R, M, I, sigma)`` with the root
+``output`` is the motion a user gets, ``refine_output(inference.refine_mode, R, M, I, sigma)`` with the root
 channels the input's when ``generator.keep_root``: a style that R would smooth away, or that only shows in
 M, does not count.
 """
@@ -79,8 +79,8 @@ class GanTrainer:
         self.gen = Generator(n_styles, self.gen_config).to(device)
         self.disc = Discriminator(n_styles, DiscriminatorConfig(**cfg["discriminator"])).to(device)
         self.refine = refine.to(device).eval().requires_grad_(False)
-        self.refine_mode = str(cfg["stylize"]["refine_mode"])
-        self.smooth_sigma = float(cfg["stylize"]["smooth_sigma_frames"])
+        self.refine_mode = str(cfg["inference"]["refine_mode"])
+        self.smooth_sigma = float(cfg["inference"]["smooth_sigma_frames"])
         self.on_output = gc["adversarial_on"] == "output"
         self.recon = losses.ReconstructionLoss(mean, std, float(cfg["fps"])).to(device)
         alpha = float(gc["rmsprop_alpha"])
@@ -250,7 +250,7 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     )  # fmt: skip
     run_loop(run)
 
-    stz = cfg["stylize"]
+    stz = cfg["inference"]
     window = int(stz["refine_window"] or trained_refine.window)
     meta = {
         "styles": targets, "neutral": neutral, "mean": train.mean.tolist(), "std": train.std.tolist(),

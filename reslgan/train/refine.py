@@ -88,7 +88,9 @@ def _pretrain(index_path: Path, stats_path: Path, out_path: Path, log_path: Path
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
 
-    identity = {"kind": "refine", "config": cfg, "seed": seed,
+    # Only what R depends on: a gan (or generator, ...) key must not make its checkpoints stale.
+    used = {"fps": cfg["fps"], "refine": rc}
+    identity = {"kind": "refine", "config": used, "seed": seed,
                 "data": stats_fingerprint(train.mean, train.std, train.n, train.window)}  # fmt: skip
     run = Run(
         name="refine", out_path=out_path, n_steps=n_steps, steps_per_epoch=batches.steps_per_epoch, step=step,
@@ -107,7 +109,7 @@ def _pretrain(index_path: Path, stats_path: Path, out_path: Path, log_path: Path
     model.eval()
     meta = {
         "refine_config": model_cfg.to_dict(), "mean": train.mean.tolist(), "std": train.std.tolist(),
-        "fps": float(cfg["fps"]), "window": train.window, "styles": styles, "config": cfg, "seed": seed,
+        "fps": float(cfg["fps"]), "window": train.window, "styles": styles, "config": used, "seed": seed,
         "stats_path": str(stats_path), "device": str(dev), "steps": n_steps,
         "final_val_loss": _val_loss(model, val_windows),
     }  # fmt: skip

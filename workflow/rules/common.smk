@@ -1,5 +1,7 @@
 import os
 
+from reslgan.train import resolve_config
+
 # Paths and helpers shared by every rule file.
 DATA = config["data_dir"]
 RESULTS = config["results_dir"]
@@ -19,6 +21,18 @@ N_BATCHES = int(config["data_jobs"])
 BATCHES = [f"{k:02d}" for k in range(N_BATCHES)]
 VARIANTS = list(config["variants"])
 SEEDS = [int(s) for s in config["seeds"]]
+# The training config, resolved once (preset, then the train section's keys); each rule gets only its sections, so
+# an edit reruns only what uses it (a gan key retrains the GANs, not the refine net).
+TRAIN = resolve_config({**config["train"], "fps": config["fps"]})
+
+
+def train_sections(*names):
+    """The resolved training config's ``names`` sections, with the preset's name and the frame rate."""
+    return {"preset": TRAIN["preset"], "fps": TRAIN["fps"], **{name: TRAIN[name] for name in names}}
+
+
+REFINE_CFG = train_sections("refine")
+GAN_CFG = train_sections("generator", "discriminator", "gan", "inference")
 
 
 wildcard_constraints:

@@ -11,7 +11,7 @@ rule pretrain_refine:
         log_csv=results_path("models/refine.log.csv"),
         curve=results_path("models/refine_curve.png"),
     params:
-        cfg={**config["train"], "fps": config["fps"]},
+        cfg=REFINE_CFG,
         seed=config["seed"],
     threads: 2
     resources:
@@ -34,7 +34,7 @@ rule train_gan:
         log_csv=results_path("models/gan_{variant}.log.csv"),
         curve=results_path("models/gan_{variant}_curve.png"),
     params:
-        cfg={**config["train"], "fps": config["fps"]},
+        cfg=GAN_CFG,
         seed=config["seed"],
     threads: 1
     resources:
@@ -53,7 +53,7 @@ use rule pretrain_refine as pretrain_refine_seed with:
         log_csv=results_path("seeds/{seed}/models/refine.log.csv"),
         curve=results_path("seeds/{seed}/models/refine_curve.png"),
     params:
-        cfg={**config["train"], "fps": config["fps"]},
+        cfg=REFINE_CFG,
         seed=lambda wildcards: int(wildcards.seed),
     log:
         results_path("seeds/{seed}/logs/pretrain_refine.log"),
@@ -70,7 +70,7 @@ use rule train_gan as train_gan_seed with:
         log_csv=results_path("seeds/{seed}/models/gan_{variant}.log.csv"),
         curve=results_path("seeds/{seed}/models/gan_{variant}_curve.png"),
     params:
-        cfg={**config["train"], "fps": config["fps"]},
+        cfg=GAN_CFG,
         seed=lambda wildcards: int(wildcards.seed),
     log:
         results_path("seeds/{seed}/logs/train_gan_{variant}.log"),
