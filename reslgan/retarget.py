@@ -6,10 +6,11 @@ the joints are in the world. So the source is run through its own FK, the 21 can
 picked out by a joint map, scaled by leg length, and fitted onto ``CANONICAL`` by IK, which keeps the
 bone directions and gives every bone exactly its canonical length.
 
-Families, detected from joint names (world Y up, right-handed, character's left on +X when facing
-+Z, so no axis or facing change is needed). The first five are verified on every file of
-/work/shared/mocap; the last three have no files there and are verified on BVH files written with
-their names, hierarchies and units by tests/test_rigs.py:
+Families, detected from joint names: one joint map per file in ``reslgan/rigs`` (``<family>.yaml``, the
+format users write, see docs/joint_map_example.yaml), so adding a rig is adding a file. World Y up,
+right-handed, character's left on +X when facing +Z, so no axis or facing change is needed. The
+first five are verified on every file of /work/shared/mocap; the last three have no files there and
+are verified on BVH files written with their names, hierarchies and units by tests/test_rigs.py:
 
 ================== ====================== ===================================================
 family             folder                 notes
@@ -35,7 +36,7 @@ Joint names match with or without a namespace prefix (``mixamorig:``, ``mixamori
 exact name wins, else the one joint whose name without its prefix is the wanted one. No file of
 these rigs matches two families (tests check it). If a skeleton satisfied two, or nearly matched two
 equally (``detect_family`` then names the closest), the arms branching at the map's Spine1 decides,
-then more distinct source joints (fewer End Sites), then the order of ``FAMILIES``.
+then more distinct source joints (fewer End Sites), then the order of ``FAMILIES`` (the files' ``priority``).
 """
 
 from __future__ import annotations
@@ -76,110 +77,89 @@ class RetargetError(ValueError):
         return (type(self), (str(self), self.missing, self.closest))
 
 
-def _sided(template: dict[str, str], left: str, right: str) -> dict[str, str]:
-    """Expand a map written for the left side ('{S}' in keys) to both sides.
+def validate_joint_map(data: object, origin: str = "<joint map>") -> dict[str, str]:
+    """Check a joint map: exactly the 21 canonical names as keys, non-empty strings as values."""
+    if not isinstance(data, dict):
+        raise RetargetError(f"{origin}: a joint map must be a mapping canonical joint -> source joint")
+    keys = {str(k) for k in data}
+    missing = [n for n in CANONICAL_NAMES if n not in keys]
+    unknown = sorted(keys - set(CANONICAL_NAMES))
+    problems = []
+    if missing:
+        problems.append(f"missing canonical joint(s): {', '.join(missing)}")
+    if unknown:
+        problems.append(f"unknown key(s): {', '.join(unknown)} (canonical joints are {', '.join(CANONICAL_NAMES)})")
+    bad = [str(k) for k, v in data.items() if not isinstance(v, str) or not v.strip() or v.strip() == END]
+    if bad:
+        problems.append(f"value(s) not a joint name (or '<joint>/end'): {', '.join(bad)}")
+    if problems:
+        raise RetargetError(f"{origin}: bad joint map: " + "; ".join(problems), missing=tuple(missing))
+    return {name: data[name].strip() for name in CANONICAL_NAMES}
 
-    In values '{s}' becomes ``left`` / ``right`` and '{L}' becomes 'L' / 'R' (CMU 3ds Max mixes
-    LeftWrist with LFingers).
+
+#: Where the built-in families live: one joint map per file, ``<family>.yaml`` (package data).
+RIG_DIR = Path(__file__).resolve().parent / "rigs"
+
+#: Keys a rig file may hold besides the 21 canonical joints: ``priority`` (ties between families that fit a
+#: skeleton equally well: lower first; then the name) and ``root_channels`` (``relative``: the root's position
+#: channels are offsets from its rest OFFSET, as in iClone files; default ``absolute``).
+RIG_KEYS = ("priority", "root_channels")
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A built-in family: its joint map, the further source joints tried per canonical joint, its root channels."""
+
+    name: str
+    joint_map: dict[str, str]
+    alternatives: dict[str, tuple[str, ...]]
+    priority: int
+    root_channels_relative: bool
+
+
+def load_rig(path: str | os.PathLike) -> Rig:
+    """Read a rig file: a joint map (docs/joint_map_example.yaml's format) plus ``RIG_KEYS``.
+
+    A value may also be a list of source joints tried in turn (the first is the family's map; Mixamo rigs
+    exported without fingers end the hand in an End Site). Why files: adding a rig is adding a file.
     """
-    out = {}
-    for key, value in template.items():
-        if "{S}" in key:
-            out[key.replace("{S}", "Left")] = value.replace("{s}", left).replace("{L}", "L")
-            out[key.replace("{S}", "Right")] = value.replace("{s}", right).replace("{L}", "R")
-        else:
-            out[key] = value
-    return {name: out[name] for name in CANONICAL_NAMES}
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise RetargetError(f"{path}: cannot read rig file ({exc})".replace("\n", " ")) from None
+    if not isinstance(data, dict):
+        raise RetargetError(f"{path}: a rig file must be a mapping canonical joint -> source joint")
+    meta = {k: data.pop(k) for k in RIG_KEYS if k in data}
+    root = meta.get("root_channels", "absolute")
+    if root not in ("absolute", "relative") or not isinstance(meta.get("priority", 0), int):
+        raise RetargetError(f"{path}: root_channels must be absolute or relative and priority an integer")
+    choices = {k: list(v) if isinstance(v, list) and v else [v] for k, v in data.items()}
+    joint_map = validate_joint_map({k: v[0] for k, v in choices.items()}, str(path))
+    alternatives = {}
+    for canon, values in choices.items():
+        if len(values) > 1:
+            alternatives[str(canon)] = tuple(validate_joint_map({**joint_map, canon: v}, str(path))[canon]
+                                             for v in values[1:])  # fmt: skip
+    return Rig(path.stem, joint_map, alternatives, int(meta.get("priority", 0)), root == "relative")
 
 
-#: canonical joint -> source joint (or '<joint>/end'), per family. Choices where no exact joint exists:
-#: - Spine1 is the joint the arms and neck branch from; Neck1 is the neck base above it.
-#: - {S}HandIndex1 is the hand direction: CMU's own LeftHandIndex1, the middle-finger base on Daz and
-#:   iClone (in line with the hand, as CMU's is), and the hand's End Site on Bandai and the m21 cut.
-#:   Those End Sites have zero offset, so the hand bone has no direction there and IK keeps the hand
-#:   straight in line with the forearm (identity local rotation).
-#: - Daz has no toe joint: {S}ToeBase is the foot's End Site (the toe tip); nor has BioVision: the
-#:   ankle's End Site. BioVision has no fingers either: {S}HandIndex1 is the wrist's End Site.
-#: - Mixamo: Spine is Spine1 (the middle of Spine, Spine1, Spine2, as iClone's Spine01 is), Spine1 is
-#:   Spine2, where the shoulders and the neck branch. Fingers: see ALTERNATIVES.
-#: - CMU 3ds Max release (names from the ASF: lhumerus -> LeftShoulder, lfemur -> LeftHip): the same
-#:   joints as MB-2010's map (upperback = Chest, thorax = Chest2, upperneck = Neck, lfingers = LFingers).
-FAMILIES: dict[str, dict[str, str]] = {
-    "cmu_mb2010_31j": _sided(
-        {
-            "Hips": "Hips", "{S}UpLeg": "{s}UpLeg", "{S}Leg": "{s}Leg", "{S}Foot": "{s}Foot",
-            "{S}ToeBase": "{s}ToeBase", "Spine": "Spine", "Spine1": "Spine1", "Neck1": "Neck1", "Head": "Head",
-            "{S}Arm": "{s}Arm", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}HandIndex1",
-        },
-        "Left", "Right",
-    ),
-    "cmu_m21": _sided(
-        {
-            "Hips": "Hips", "{S}UpLeg": "{s}UpLeg", "{S}Leg": "{s}Leg", "{S}Foot": "{s}Foot",
-            "{S}ToeBase": "{s}ToeBase", "Spine": "Spine", "Spine1": "Spine1", "Neck1": "Neck1", "Head": "Head",
-            "{S}Arm": "{s}Arm", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}Hand" + END,
-        },
-        "Left", "Right",
-    ),
-    "cmu_daz_friendly": _sided(
-        {
-            "Hips": "hip", "{S}UpLeg": "{s}Thigh", "{S}Leg": "{s}Shin", "{S}Foot": "{s}Foot",
-            "{S}ToeBase": "{s}Foot" + END, "Spine": "abdomen", "Spine1": "chest", "Neck1": "neck", "Head": "head",
-            "{S}Arm": "{s}Shldr", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}Mid1",
-        },
-        "l", "r",
-    ),
-    "bandai_22j": _sided(
-        {
-            "Hips": "Hips", "{S}UpLeg": "UpperLeg_{s}", "{S}Leg": "LowerLeg_{s}", "{S}Foot": "Foot_{s}",
-            "{S}ToeBase": "Toes_{s}", "Spine": "Spine", "Spine1": "Chest", "Neck1": "Neck", "Head": "Head",
-            "{S}Arm": "UpperArm_{s}", "{S}ForeArm": "LowerArm_{s}", "{S}Hand": "Hand_{s}",
-            "{S}HandIndex1": "Hand_{s}" + END,
-        },
-        "L", "R",
-    ),
-    "iclone_cc_base": _sided(
-        {
-            "Hips": "CC_Base_Hip", "{S}UpLeg": "CC_Base_{s}_Thigh", "{S}Leg": "CC_Base_{s}_Calf",
-            "{S}Foot": "CC_Base_{s}_Foot", "{S}ToeBase": "CC_Base_{s}_ToeBase", "Spine": "CC_Base_Spine01",
-            "Spine1": "CC_Base_Spine02", "Neck1": "CC_Base_NeckTwist01", "Head": "CC_Base_Head",
-            "{S}Arm": "CC_Base_{s}_Upperarm", "{S}ForeArm": "CC_Base_{s}_Forearm", "{S}Hand": "CC_Base_{s}_Hand",
-            "{S}HandIndex1": "CC_Base_{s}_Mid1",
-        },
-        "L", "R",
-    ),
-    "mixamo": _sided(
-        {
-            "Hips": "Hips", "{S}UpLeg": "{s}UpLeg", "{S}Leg": "{s}Leg", "{S}Foot": "{s}Foot",
-            "{S}ToeBase": "{s}ToeBase", "Spine": "Spine1", "Spine1": "Spine2", "Neck1": "Neck", "Head": "Head",
-            "{S}Arm": "{s}Arm", "{S}ForeArm": "{s}ForeArm", "{S}Hand": "{s}Hand", "{S}HandIndex1": "{s}HandMiddle1",
-        },
-        "Left", "Right",
-    ),
-    "cmu_3dsmax": _sided(
-        {
-            "Hips": "Hips", "{S}UpLeg": "{s}Hip", "{S}Leg": "{s}Knee", "{S}Foot": "{s}Ankle",
-            "{S}ToeBase": "{s}Toe", "Spine": "Chest", "Spine1": "Chest2", "Neck1": "Neck", "Head": "Head",
-            "{S}Arm": "{s}Shoulder", "{S}ForeArm": "{s}Elbow", "{S}Hand": "{s}Wrist", "{S}HandIndex1": "{L}Fingers",
-        },
-        "Left", "Right",
-    ),
-    "biovision_19j": _sided(
-        {
-            "Hips": "Hips", "{S}UpLeg": "{s}Hip", "{S}Leg": "{s}Knee", "{S}Foot": "{s}Ankle",
-            "{S}ToeBase": "{s}Ankle" + END, "Spine": "Chest", "Spine1": "Chest2", "Neck1": "Neck", "Head": "Head",
-            "{S}Arm": "{s}Shoulder", "{S}ForeArm": "{s}Elbow", "{S}Hand": "{s}Wrist",
-            "{S}HandIndex1": "{s}Wrist" + END,
-        },
-        "Left", "Right",
-    ),
-}  # fmt: skip
+def _load_rigs() -> dict[str, Rig]:
+    rigs = [load_rig(path) for path in sorted(RIG_DIR.glob("*.yaml"))]
+    return {rig.name: rig for rig in sorted(rigs, key=lambda r: (r.priority, r.name))}
 
-#: Per family, canonical joint -> further source joints tried in turn when the one in FAMILIES is absent:
-#: Mixamo rigs exported without fingers end the hand in an End Site.
-ALTERNATIVES: dict[str, dict[str, tuple[str, ...]]] = {
-    "mixamo": {"LeftHandIndex1": ("LeftHand" + END,), "RightHandIndex1": ("RightHand" + END,)},
-}
+
+#: The built-in families (``reslgan/rigs/*.yaml``), in tie-break order. Choices where no exact joint exists are
+#: explained in each file's comments (hand index = a point ahead of the wrist in line with the hand, toe = an End
+#: Site where a rig has no toe joint, Spine1 = where the arms and the neck branch).
+RIGS: dict[str, Rig] = _load_rigs()
+
+#: canonical joint -> source joint (or '<joint>/end'), per family.
+FAMILIES: dict[str, dict[str, str]] = {name: rig.joint_map for name, rig in RIGS.items()}
+
+#: Per family, canonical joint -> further source joints tried in turn when the one in FAMILIES is absent.
+ALTERNATIVES: dict[str, dict[str, tuple[str, ...]]] = {name: rig.alternatives for name, rig in RIGS.items()
+                                                      if rig.alternatives}  # fmt: skip
 
 #: A skeleton that matches no family but finds at least this many of the 21 canonical joints in one
 #: (a majority) is reported as a near miss of that family; below it no family is named.
@@ -187,7 +167,7 @@ NEAR_MISS_FOUND = 11
 
 #: Families whose root position channels are offsets from the root's rest OFFSET, not absolute: the
 #: iClone files that start at CC_Base_Hip have OFFSET 0 105.2 0 and position channels around y = 0.
-_ROOT_CHANNELS_RELATIVE = frozenset({"iclone_cc_base"})
+_ROOT_CHANNELS_RELATIVE = frozenset(name for name, rig in RIGS.items() if rig.root_channels_relative)
 
 _L_UP_LEG, _L_LEG, _L_FOOT = (CANONICAL.index(n) for n in ("LeftUpLeg", "LeftLeg", "LeftFoot"))
 _R_UP_LEG, _R_LEG, _R_FOOT = (CANONICAL.index(n) for n in ("RightUpLeg", "RightLeg", "RightFoot"))
@@ -346,26 +326,6 @@ def detect_family(skeleton: Skeleton) -> str:
         f"{head}; no family finds more than {found} of the {len(CANONICAL_NAMES)} canonical joints; {JOINT_MAP_HINT}",
         missing=tuple(missing),
     )
-
-
-def validate_joint_map(data: object, origin: str = "<joint map>") -> dict[str, str]:
-    """Check a joint map: exactly the 21 canonical names as keys, non-empty strings as values."""
-    if not isinstance(data, dict):
-        raise RetargetError(f"{origin}: a joint map must be a mapping canonical joint -> source joint")
-    keys = {str(k) for k in data}
-    missing = [n for n in CANONICAL_NAMES if n not in keys]
-    unknown = sorted(keys - set(CANONICAL_NAMES))
-    problems = []
-    if missing:
-        problems.append(f"missing canonical joint(s): {', '.join(missing)}")
-    if unknown:
-        problems.append(f"unknown key(s): {', '.join(unknown)} (canonical joints are {', '.join(CANONICAL_NAMES)})")
-    bad = [str(k) for k, v in data.items() if not isinstance(v, str) or not v.strip() or v.strip() == END]
-    if bad:
-        problems.append(f"value(s) not a joint name (or '<joint>/end'): {', '.join(bad)}")
-    if problems:
-        raise RetargetError(f"{origin}: bad joint map: " + "; ".join(problems), missing=tuple(missing))
-    return {name: data[name].strip() for name in CANONICAL_NAMES}
 
 
 def load_joint_map(path: str | os.PathLike) -> dict[str, str]:

@@ -13,11 +13,13 @@ guarantees then: canonical bone lengths and the source's bone directions.
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from reslgan import bvh, cli, retarget
 from reslgan.kinematics import end_site_positions, forward_kinematics
@@ -469,3 +471,41 @@ def test_inspect_prints_family_or_near_miss(tmp_path: Path, capsys: pytest.Captu
         out = capsys.readouterr().out.splitlines()
         assert line in out, out
         assert f"frames:   {FRAMES}" in out
+
+
+def test_rig_files_are_the_families_and_a_new_file_adds_one(tmp_path: Path, monkeypatch) -> None:
+    """reslgan/rigs/<family>.yaml are joint maps (PyYAML); copying one with other names teaches a new rig."""
+    for path in sorted(retarget.RIG_DIR.glob("*.yaml")):
+        rig = retarget.load_rig(path)
+        assert rig.joint_map == FAMILIES[path.stem] and list(rig.joint_map) == list(CANONICAL_NAMES)
+    assert retarget.RIGS["mixamo"].alternatives["LeftHandIndex1"] == ("LeftHand" + END,)
+    assert [n for n, r in retarget.RIGS.items() if r.root_channels_relative] == ["iclone_cc_base"]
+
+    def renamed(name: str) -> str:
+        return f"{name}_jnt"
+
+    bio = biovision_19j()
+    joints = tuple((renamed(n), None if p is None else renamed(p), o, e) for n, p, o, e in bio.joints)
+    roles = {c: renamed(v.removesuffix(END)) + (END if v.endswith(END) else "") for c, v in bio.roles.items()}
+    mine = replace(bio, family="studio_19j", joints=joints, roles=roles)
+    motion = bvh.read(_write(tmp_path, mine))
+    with pytest.raises(RetargetError, match="matches no known family"):
+        detect_family(motion.skeleton)
+
+    rigs = tmp_path / "rigs"
+    shutil.copytree(retarget.RIG_DIR, rigs)
+    (rigs / "studio_19j.yaml").write_text("priority: 50\n" + yaml.safe_dump(roles, sort_keys=False))
+    monkeypatch.setattr(retarget, "RIG_DIR", rigs)
+    loaded = retarget._load_rigs()
+    monkeypatch.setattr(retarget, "RIGS", loaded)
+    monkeypatch.setattr(retarget, "FAMILIES", {n: r.joint_map for n, r in loaded.items()})
+    assert list(retarget.FAMILIES)[-1] == "studio_19j" and detect_family(motion.skeleton) == "studio_19j"
+    res = retarget.retarget(motion, fps=FPS)
+    reference = retarget.retarget(bvh.read(_write(tmp_path, bio, "bio")), fps=FPS)
+    assert res.family == "studio_19j"
+    np.testing.assert_allclose(res.positions, reference.positions, atol=1e-9)
+
+    (rigs / "broken.yaml").write_text("priority: 1\nHips: Hips\n")
+    monkeypatch.setattr(retarget, "RIG_DIR", rigs)
+    with pytest.raises(RetargetError, match=r"broken\.yaml: bad joint map: missing canonical joint\(s\): LeftUpLeg"):
+        retarget._load_rigs()
