@@ -102,7 +102,7 @@ def test_gpu_config_key_is_the_rules_gpu_resource(tmp_path: Path) -> None:
     proc = subprocess.run(
         [str(SNAKEMAKE), "-n", "results/eval", "--configfile", "config/ci.yaml", "--config", "gpu=0"],
         cwd=work, capture_output=True, text=True, timeout=120,
-        env={"PATH": f"{SNAKEMAKE.parent}:/usr/bin:/bin", "HOME": str(work)},
+        env={"PATH": f"{SNAKEMAKE.parent}:/usr/bin:/bin", "HOME": str(work), "PYTHONPATH": str(REPO)},
     )  # fmt: skip
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-3000:]
