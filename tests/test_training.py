@@ -181,9 +181,9 @@ def test_variants_and_adversarial_kinds_train(shards, refined, tmp_path) -> None
     no_recon = resolve_config(BASE, "no_recon")["gan"]["weights"]
     assert all(no_recon[k] == 0 for k in losses.RECONSTRUCTION_TERMS) and no_recon["refine"] == 0.0
     default = resolve_config(BASE)
-    assert default["gan"]["weights"]["refine"] == 0 and default["stylize"]["refine_mode"] == "none"
+    assert default["gan"]["weights"]["refine"] == 0 and default["inference"]["refine_mode"] == "none"
     with_refine = resolve_config(BASE, "with_refine")
-    assert with_refine["gan"]["weights"]["refine"] == 5.0 and with_refine["stylize"]["refine_mode"] == "delta"
+    assert with_refine["gan"]["weights"]["refine"] == 5.0 and with_refine["inference"]["refine_mode"] == "delta"
     baseline = resolve_config(BASE, "baseline")
     assert not baseline["generator"]["keep_root"] and baseline["discriminator"]["inputs"] == "all"
     assert variant_names()[:3] == ("full", "no_recon", "with_refine")

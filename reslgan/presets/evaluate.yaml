@@ -1,11 +1,11 @@
 # Defaults of the `evaluate` config section (reslgan.evaluate.run.evaluate); a workflow config's `evaluate:` section
-# overrides any of them, and an unknown key is an error. The schema (workflow/schemas/config.schema.yaml) lists the
-# same keys.
+# overrides any of them, and an unknown key is an error. The schema (workflow/schemas/config.schema.yaml) is
+# generated from this file (reslgan/config.py).
 methods: [reslgan, no_recon, with_refine, identity, offset, gram]  # trained variants are named by their variant (full: reslgan)
-split: test              # the neutral clips of this split are the inputs (val: to tune settings without the test split)
-neutral_style: null      # the input style (default: the full model's neutral style)
-styles: null             # target styles (default: every style the full model knows, neutral excluded)
-max_clips: null          # cap on the input clips (null: all)
+split: !choice [test, val, train]  # the neutral clips of this split are the inputs (val: to tune settings without the test split)
+neutral_style: !spec {default: null, type: ["null", string]}  # the input style (default: the full model's neutral style)
+styles: !spec {default: null, type: ["null", array], items: {type: string}}  # target styles (default: every style the full model knows, neutral excluded)
+max_clips: !spec {default: null, type: ["null", integer], minimum: 1}  # cap on the input clips (null: all)
 fix_feet: true           # pin the feet during the input's contacts, as `reslgan stylize` does by default
 traj_window_s: 4.0       # window of the root-trajectory errors (s)
 skating_height_m: 0.05   # contact: toe below its rest height + this in two consecutive frames
@@ -18,7 +18,7 @@ gram_iterations: 200     # Adam iterations of the Gram baseline per clip and sty
 gram_lr: 0.03
 gram_content_weight: 1.0
 gram_style_weight: 1.0
-strengths: [0.0, 0.5, 1.0, 1.5]  # the strength curve: the full model at each --strength (strength.csv)
+strengths: !spec {default: [0.0, 0.5, 1.0, 1.5], items: {type: number, minimum: 0, maximum: 2}}  # the strength curve: the full model at each --strength (strength.csv)
 pace_table: true         # also stylise the walks and turns with --pace style (pace.csv)
 gram_max_clips: 5        # the Gram baseline (the slow one) runs on the first N input clips only (walks first)
 classifier_epochs: 15    # the judges (style, pose-only style, action): at most this many epochs ...
@@ -36,6 +36,6 @@ gif_seconds: 6.0
 gif_fps: 10.0
 gif_dpi: 60
 report_max_gifs: 8       # GIFs embedded in report.html (all of them are in samples/)
-figure_clip: null        # which input clip (index) Figs. 5 and 8 show; null: the first walk or turn
+figure_clip: !spec {default: null, type: ["null", integer], minimum: 0}  # which input clip (index) Figs. 5 and 8 show; null: the first walk or turn
 device: auto             # auto: RESLGAN_DEVICE, else CUDA when present, else CPU (gram always runs on the CPU)
 training_logs: {}        # name -> CSV; default: <model stem>.log.csv beside each model file

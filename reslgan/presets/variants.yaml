@@ -9,14 +9,14 @@ no_recon:
 # because without it the output skates and jitters less over seeds (docs/results.md)
 with_refine:
   gan: {weights: {refine: 5.0}}
-  stylize: {refine_mode: delta}
+  inference: {refine_mode: delta}
 # Res-LGAN as published: none of the content switches (root predicted by G, D sees the root velocities, random real
 # windows, no foot terms, no low-pass, R(M) as the output, D on M)
 baseline:
   generator: {keep_root: false, posture_prior: none}
   discriminator: {inputs: all}
   gan: {pairing: random, adversarial_on: raw, ema_decay: 0.0, weights: {refine: 5.0, foot_contact: 0.0, foot_height: 0.0}}
-  stylize: {refine_mode: full, smooth_sigma_frames: 0.0}
+  inference: {refine_mode: full, smooth_sigma_frames: 0.0}
 # one content switch off at a time
 no_keep_root:
   generator: {keep_root: false}
@@ -28,7 +28,7 @@ no_pairing:
 no_feet:
   gan: {weights: {foot_contact: 0.0, foot_height: 0.0}}
 no_smooth:
-  stylize: {smooth_sigma_frames: 0.0}
+  inference: {smooth_sigma_frames: 0.0}
 # the posture-style switches (issue 12), one at a time
 no_prior:
   generator: {posture_prior: none}
