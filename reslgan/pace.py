@@ -21,7 +21,8 @@ from reslgan.features import HIPS, ROOT
 #: ``--pace`` words: ``keep`` the input's timing, ``style`` the target style's pace; or a number (0.25..4).
 PACE_WORDS = ("keep", "style")
 PACE_RANGE = (0.25, 4.0)
-#: Actions whose pace is measured: the walks and turns (runs have their own pace, and few styled runs exist).
+#: Actions whose pace is measured: the walks and turns (runs have their own pace, and few styled runs exist); the
+#: evaluation reports the same actions together (``evaluate.select.action_group``).
 WALK_ACTIONS = ("walk", "turn", "walk-left", "walk-right", "walk-back")
 
 

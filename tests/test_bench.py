@@ -30,4 +30,5 @@ def test_stream_bench_runs(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, str(BENCH / "stream.py"), "--repeat", "1", "--crowd", "1", "4"],
                           capture_output=True, text=True, timeout=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert "latency 41 frames" in proc.stdout and "max distance to offline" in proc.stdout
+    # default model (no R): latency = facing filter radius 16 + 1 frame + low-pass radius 9
+    assert "latency 26 frames" in proc.stdout and "max distance to offline" in proc.stdout

@@ -13,10 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from reslgan.clips import Clip, load_clips
+from reslgan.pace import WALK_ACTIONS  # the walks and turns, reported together apart from runs
 from reslgan.shards import SPLITS
-
-#: Actions reported together: the paper's walks and turns, apart from runs (``action_group``).
-WALK_ACTIONS = ("walk", "turn", "walk-left", "walk-right", "walk-back")
 
 
 def action_group(action: str) -> str:
