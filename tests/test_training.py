@@ -213,9 +213,10 @@ def test_nan_loss_stops_with_step_and_keeps_last_checkpoint(shards, refined, tmp
     monkeypatch.setattr(losses, "refinement_loss", poisoned)
     out = tmp_path / "gan.npz"
     cfg = {**BASE, "gan": {"max_steps": 20, "checkpoint_every": 5}}
+    # with_refine: the refinement term is weighted there (in the default model it is only logged, weight 0)
     with pytest.raises(TrainingDivergedError, match=r"generator loss is nan at step 7 .*refine=nan.*step_000000005"):
         train_gan(shards / "index.parquet", shards / "stats.npz", refined, out, tmp_path / "g.csv",
-                  tmp_path / "g.png", cfg, "full", seed=1, device="cpu")  # fmt: skip
+                  tmp_path / "g.png", cfg, "with_refine", seed=1, device="cpu")  # fmt: skip
     assert not out.exists()
     ckpts = list_checkpoints(checkpoint_dir(out))
     assert [p.name for p in ckpts] == ["step_000000005.pt"]

@@ -71,7 +71,7 @@ def test_an_edit_reruns_only_the_rules_that_use_its_section(tmp_path: Path) -> N
     _snakemake(work, "--configfile", "config/ci.yaml", "--until", "pretrain_refine")
     refine = torch.load(work / "results" / "models" / "refine.pt", weights_only=True)
     assert set(refine["meta"]["config"]) == {"fps", "refine"}  # its identity and metadata hold no gan keys
-    target = ["results/models/gan_full.pt", "-n", "--configfile", "config/ci.yaml"]
+    target = ["results/models/gan_full.npz", "-n", "--configfile", "config/ci.yaml"]
     assert _planned(_snakemake(work, *target)) == {"train_gan": 1}
     for gan_edit in ("train={gan: {epochs: 3, lr_g: 5.0e-4}}", "train={generator: {hidden: 8}, inference: {}}",
                      "evaluate={gram_iterations: 3}"):  # fmt: skip
