@@ -2,7 +2,7 @@
 
     check_run.py jobs --dry-run DRY.log --log RUN.log [--killed RULE]   every Snakemake job = a SLURM job
     check_run.py metrics A.parquet B.parquet                            equal, timing columns aside
-    check_run.py weights A.pt B.pt                                      every tensor equal (weights_only load)
+    check_run.py weights A.pt|A.npz B.pt|B.npz                          every tensor equal (weights_only / npz load)
     check_run.py resume --log RUN.log --rule train_gan --max-steps N    the killed job's rerun resumed
 
 Each prints what it compared and exits 1 (with the reason) when a check fails.
@@ -167,10 +167,21 @@ def _tensors(obj: object, prefix: str = ""):
             yield from _tensors(v, f"{prefix}[{i}]")
 
 
+def _load_arrays(path: str) -> dict:
+    """Every tensor of a torch file (weights_only load), or every array of a pickle-free ``.npz`` model file."""
+    import numpy as np
+    import torch
+
+    if path.endswith(".npz"):
+        with np.load(path, allow_pickle=False) as arrays:
+            return {k: torch.from_numpy(np.array(arrays[k])) for k in arrays.files if arrays[k].dtype.kind in "fiub"}
+    return dict(_tensors(torch.load(path, map_location="cpu", weights_only=True)))
+
+
 def cmd_weights(args: argparse.Namespace) -> None:
     import torch
 
-    loaded = [dict(_tensors(torch.load(p, map_location="cpu", weights_only=True))) for p in (args.a, args.b)]
+    loaded = [_load_arrays(p) for p in (args.a, args.b)]
     if loaded[0].keys() != loaded[1].keys():
         fail(f"different tensors: {sorted(loaded[0].keys() ^ loaded[1].keys())[:10]}")
     if not loaded[0]:

@@ -121,19 +121,20 @@ finish "$local_pid" "$WORK/local.log"
 say "local run done"
 "${CHECK[@]}" jobs --dry-run "$WORK/slurm_dry.log" --log "$WORK/slurm.log"
 "${CHECK[@]}" metrics "$WORK/local/results/eval/metrics.parquet" "$WORK/slurm/results/eval/metrics.parquet"
-for model in refine gan_full gan_no_recon gan_no_refine; do
-    "${CHECK[@]}" weights "$WORK/local/results/models/$model.pt" "$WORK/slurm/results/models/$model.pt"
+"${CHECK[@]}" weights "$WORK/local/results/models/refine.pt" "$WORK/slurm/results/models/refine.pt"
+for model in gan_full gan_no_recon gan_with_refine; do
+    "${CHECK[@]}" weights "$WORK/local/results/models/$model.npz" "$WORK/slurm/results/models/$model.npz"
 done
 
 # 3. a training job killed by the scheduler: resubmitted, resumed, same weights
 ckpt=results/models/gan_full.ckpt
 rm -rf "${WORK:?}/slurm/$ckpt" "${WORK:?}/local/$ckpt"
-run_in "$WORK/slurm" "$WORK/resume_dry.log" -n results/models/gan_full.pt "${LONG[@]}"
+run_in "$WORK/slurm" "$WORK/resume_dry.log" -n results/models/gan_full.npz "${LONG[@]}"
 say "uninterrupted local run (background) of a $GAN_STEPS-step GAN"
-start "$WORK/local" "$WORK/resume_local.log" -j2 results/models/gan_full.pt "${LONG[@]}"
+start "$WORK/local" "$WORK/resume_local.log" -j2 results/models/gan_full.npz "${LONG[@]}"
 local_pid=$BG
 say "SLURM run of the same: scancel of train_gan once a checkpoint exists"
-start "$WORK/slurm" "$WORK/resume.log" results/models/gan_full.pt "${SLURM_OPTS[@]}" "${LONG[@]}"
+start "$WORK/slurm" "$WORK/resume.log" results/models/gan_full.npz "${SLURM_OPTS[@]}" "${LONG[@]}"
 sm_pid=$BG
 killed=""
 while kill -0 "$sm_pid" 2>/dev/null; do
@@ -155,7 +156,7 @@ say "SLURM run with the kill done"
 "${CHECK[@]}" resume --log "$WORK/resume.log" --rule train_gan --max-steps "$GAN_STEPS"
 finish "$local_pid" "$WORK/resume_local.log"
 say "local run done"
-"${CHECK[@]}" weights "$WORK/local/results/models/gan_full.pt" "$WORK/slurm/results/models/gan_full.pt"
+"${CHECK[@]}" weights "$WORK/local/results/models/gan_full.npz" "$WORK/slurm/results/models/gan_full.npz"
 last=$(basename "$(compgen -G "$WORK/local/$ckpt/step_*.pt" | sort | tail -1)")
 "${CHECK[@]}" weights "$WORK/local/$ckpt/$last" "$WORK/slurm/$ckpt/$last"
 ok=1
