@@ -157,3 +157,11 @@ def test_checker_weights_bit_identical(tmp_path: Path) -> None:
     check_run.cmd_weights(type("A", (), {"a": tmp_path / "a.pt", "b": tmp_path / "b.pt"})())
     with pytest.raises(SystemExit):
         check_run.cmd_weights(type("A", (), {"a": tmp_path / "a.pt", "b": tmp_path / "c.pt"})())
+    # the npz model files: every numeric array compared, the JSON record skipped
+    import numpy as np
+
+    for name, w in (("a", 0.0), ("b", 0.0), ("c", 1e-7)):
+        np.savez(tmp_path / f"{name}.npz", meta=np.array('{"k": 1}'), **{"generator/w": np.arange(6.0) + w})
+    check_run.cmd_weights(type("A", (), {"a": tmp_path / "a.npz", "b": tmp_path / "b.npz"})())
+    with pytest.raises(SystemExit):
+        check_run.cmd_weights(type("A", (), {"a": tmp_path / "a.npz", "b": tmp_path / "c.npz"})())

@@ -167,12 +167,12 @@ def _tensors(obj: object, prefix: str = ""):
             yield from _tensors(v, f"{prefix}[{i}]")
 
 
-def _load_arrays(path: str) -> dict:
+def _load_arrays(path: str | Path) -> dict:
     """Every tensor of a torch file (weights_only load), or every array of a pickle-free ``.npz`` model file."""
     import numpy as np
     import torch
 
-    if path.endswith(".npz"):
+    if str(path).endswith(".npz"):
         with np.load(path, allow_pickle=False) as arrays:
             return {k: torch.from_numpy(np.array(arrays[k])) for k in arrays.files if arrays[k].dtype.kind in "fiub"}
     return dict(_tensors(torch.load(path, map_location="cpu", weights_only=True)))
