@@ -225,16 +225,16 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
                          pairing=str(gc["pairing"]), pairing_k=int(gc["pairing_k"]))  # fmt: skip
     n_steps = total_steps(gc, batches.steps_per_epoch)
     trainer = GanTrainer(cfg, len(targets), trained_refine.refine, train.mean, train.std, dev)
-    prior = window_posture_offsets(train.windows.cpu().numpy(), train.styles, neutral, targets,
-                                   trainer.gen_config.posture_prior, int(gc["pairing_k"]),
-                                   raw=train.windows.cpu().numpy() * train.std + train.mean)  # fmt: skip
+    normalised = train.windows.cpu().numpy()
+    raw = normalised * train.std + train.mean  # the root descriptors and the paces are in physical units
+    prior = window_posture_offsets(normalised, train.styles, neutral, targets, trainer.gen_config.posture_prior,
+                                   int(gc["pairing_k"]), raw=raw)  # fmt: skip
     if trainer.gen.n_out != prior.shape[1]:  # G predicts the root too (keep_root off): no prior on the root
         prior = np.concatenate([prior, np.zeros((len(targets), trainer.gen.n_out - prior.shape[1]))], axis=1)
     trainer.set_posture_prior(prior)
     columns = load_index(index_path)
     in_train = columns["split"] == "train"
-    paces = style_paces(train.windows.cpu().numpy() * train.std + train.mean, train.styles,
-                        columns["action"][in_train], neutral, targets)  # fmt: skip
+    paces = style_paces(raw, train.styles, columns["action"][in_train], neutral, targets)
 
     def step(k: int) -> dict:
         t0 = time.perf_counter()
