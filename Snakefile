@@ -20,6 +20,7 @@ include: "workflow/rules/data.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/stylize.smk"
+include: "workflow/rules/fewshot.smk"
 
 
 rule all:

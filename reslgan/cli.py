@@ -146,6 +146,18 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if result.failed else 0
 
 
+def _cmd_add_style(args: argparse.Namespace) -> int:
+    from reslgan.train.add_style import add_style
+
+    result = add_style(args.model, args.name, args.clips, args.output, steps=args.steps, seed=args.seed, lr=args.lr,
+                       skeleton=args.skeleton, action=args.action, replace=args.replace,
+                       threads=args.threads)  # fmt: skip
+    for note in result.clips.skipped:
+        print(f"warning: {note}", file=sys.stderr)
+    print(result.summary())
+    return 0
+
+
 def _cmd_judge(args: argparse.Namespace) -> int:
     from reslgan import features, retarget
     from reslgan.evaluate.classifiers import load_classifier
@@ -247,6 +259,30 @@ def build_parser() -> argparse.ArgumentParser:
                    "the same for any number")
     p.add_argument("--list-styles", action="store_true", help="print the styles the model knows and exit")
     p.set_defaults(func=_cmd_stylize)
+
+    from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS  # torch-free: the parser must not import torch
+
+    p = sub.add_parser("add-style", help="teach a trained model a new style from a few clips (no retraining)",
+                       description="Learn a new style from a few BVH clips of it (any supported skeleton; at least "
+                       "one clip as long as one training window, e.g. 2 s for the shared data's models) and write a "
+                       "new model file that knows it beside the old styles. Only the new style's rows are learnt (G's "
+                       "style embedding and posture prior, D's projection), against the model's own discriminator "
+                       "and content losses, on the CPU; every known style's output stays bit for bit the same. "
+                       "Needs torch (the train extra) and a model file written by this reslgan's training (it holds "
+                       "D and neutral windows).")  # fmt: skip
+    p.add_argument("clips", nargs="+", metavar="CLIP", help="BVH clip(s) of the new style, or folder(s) of them")
+    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.npz)")
+    p.add_argument("--name", required=True, help="the new style's name (as --style will take it)")
+    p.add_argument("-o", "--output", required=True, help="the new model file (.npz)")
+    p.add_argument("--steps", type=int, default=ADD_STYLE_STEPS, help="adaptation steps (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0): the same seed gives the same file")
+    p.add_argument("--lr", type=float, default=ADD_STYLE_LR, help="RMSprop learning rate (default %(default)s)")
+    p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
+    p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
+                   "style's --pace style)")  # fmt: skip
+    p.add_argument("--replace", action="store_true", help="relearn a style the model already knows")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    p.set_defaults(func=_cmd_add_style)
     return parser
 
 

@@ -61,10 +61,11 @@ def all_methods() -> tuple[str, ...]:
     return (*(method_name(v) for v in variant_names()), *BASELINE_METHODS)
 
 
-def resolve_config(cfg: Mapping | None) -> dict:
-    """``reslgan/presets/evaluate.yaml`` overridden by ``cfg`` (the ``evaluate`` section); unknown keys are an error."""
+def resolve_config(cfg: Mapping | None, extra_methods: Sequence[str] = ()) -> dict:
+    """``reslgan/presets/evaluate.yaml`` overridden by ``cfg`` (the ``evaluate`` section); unknown keys are an error.
+    ``extra_methods``: names of models given to ``evaluate`` under a name of their own (``named``)."""
     out = config.merge(config.preset_file("evaluate"), dict(cfg or {}), "evaluate", "evaluate config")
-    bad = [m for m in out["methods"] if m not in all_methods()]
+    bad = [m for m in out["methods"] if m not in (*all_methods(), *extra_methods)]
     if bad:
         raise ValueError(f"evaluate.methods: unknown method(s) {bad}; choose from {', '.join(all_methods())}")
     return out
@@ -83,17 +84,24 @@ def evaluate(
     full_config: Mapping | None = None,
     progress: bool = True,
     threads: int | None = 1,
+    named: Mapping[str, Path] | None = None,
 ) -> Path:
     """Run the whole evaluation (see the module docstring) and return ``out_dir``.
 
     ``models`` maps a variant (full, no_recon, ...) to its GAN model file; ``cfg`` is the ``evaluate``
     config section; ``full_config`` (the whole workflow config) is only shown in the report; ``threads``:
-    torch CPU threads (the rule's; 1 is fastest for these small nets on a shared machine).
+    torch CPU threads (the rule's; 1 is fastest for these small nets on a shared machine). ``named``: more model
+    files, each measured as the method of its key (the few-shot target's added-style models), beside the variants.
     """
-    ecfg = resolve_config(cfg)
+    named = dict(named or {})
+    clash = sorted(set(named) & set(all_methods()))
+    if clash:
+        raise ValueError(f"named models {clash} clash with the evaluation's method names")
+    ecfg = resolve_config(cfg, tuple(named))
     with torch_threads(threads):
-        return _Evaluation(Path(index_path), Path(stats_path), [Path(p) for p in clip_store_paths], models,
-                           Path(refine_path), Path(out_dir), ecfg, seed, full_config, progress).run()  # fmt: skip
+        stores = [Path(p) for p in clip_store_paths]
+        return _Evaluation(Path(index_path), Path(stats_path), stores, models, Path(refine_path), Path(out_dir), ecfg,
+                           seed, full_config, progress, named).run()  # fmt: skip
 
 
 class _Evaluation:
@@ -101,8 +109,9 @@ class _Evaluation:
 
     def __init__(self, index_path: Path, stats_path: Path, stores: list[Path], models: Mapping[str, Path],
                  refine_path: Path, out_dir: Path, ecfg: dict, seed: int, full_config: Mapping | None,
-                 progress: bool) -> None:  # fmt: skip
+                 progress: bool, named: Mapping[str, Path] | None = None) -> None:  # fmt: skip
         self.index_path, self.stats_path, self.stores, self.model_paths = index_path, stats_path, stores, models
+        self.named = dict(named or {})
         self.refine_path, self.out_dir, self.ecfg, self.seed = refine_path, out_dir, ecfg, seed
         self.full_config, self.progress = full_config, progress
         self.notes: list[str] = []
@@ -197,6 +206,8 @@ class _Evaluation:
             if variant not in variant_names():
                 raise ValueError(f"{path}: unknown variant {variant!r} (expected one of {', '.join(variant_names())})")
             self.trained[method_name(variant)] = load_trained(Path(path))  # numpy inference: no device
+        for method, path in self.named.items():
+            self.trained[method] = load_trained(Path(path))
         if not self.trained:
             raise ValueError("evaluate needs at least one trained model (models is empty)")
         lead = self.trained.get("reslgan") or next(iter(self.trained.values()))

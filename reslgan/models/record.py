@@ -3,7 +3,11 @@
 Why npz and not ``torch.save``: stylizing must work where torch cannot be installed (Blender's Python, a
 game engine), and a model file must never run code when read. The file holds plain arrays only, read with
 ``np.load(..., allow_pickle=False)``: ``generator/<name>`` and ``refine/<name>`` (the torch state_dict keys),
-``norm/mean``, ``norm/std`` and ``meta``, a JSON string with ``ModelRecord``'s other fields.
+``norm/mean``, ``norm/std`` and ``meta``, a JSON string with ``ModelRecord``'s other fields. What ``reslgan
+add-style`` needs to teach a trained model a new style is in the same file (``Adaptation``):
+``discriminator/<name>`` (D's weights) and ``adapt/neutral`` / ``adapt/contacts`` / ``adapt/actions`` (a
+sample of the neutral train windows, normalised, to stylise while the new style is learnt); stylizing never
+reads them.
 ``FORMAT``/``VERSION`` say what a file is; a reader refuses a newer version instead of misreading it.
 
 Model files of the earlier torch format (``reslgan-gan-v1``, ``.pt``) are read when torch is installed
@@ -39,6 +43,7 @@ class ModelRecord:
     fps: float
     generator_config: dict
     refine_config: dict
+    discriminator_config: dict = field(default_factory=dict)  # empty: the file holds no D (written before add-style)
     variant: str = "full"
     neutral: str = "neutral"
     refine_window: int = 120
@@ -83,11 +88,32 @@ def _json_default(x: object) -> object:
     raise TypeError(f"not JSON-serialisable in a model record: {type(x).__name__}")
 
 
-def save_model(path: str | Path, record: ModelRecord, generator: dict, refine: dict) -> Path:
-    """Write ``record`` and the two networks' weights (name -> array) to ``path`` atomically (npz, no pickle)."""
+@dataclass
+class Adaptation:
+    """What a model file keeps for ``reslgan add-style``: D and neutral train windows to stylise."""
+
+    discriminator: dict[str, np.ndarray]  # D's state_dict as arrays
+    neutral: np.ndarray  # (N, W, 66) float32 normalised neutral train windows
+    contacts: np.ndarray  # (N, W, 4) 0/1 foot contacts of those windows
+    actions: np.ndarray  # (N,) str action labels of those windows
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {f"discriminator/{k}": np.asarray(v) for k, v in self.discriminator.items()}
+        out.update({"adapt/neutral": np.asarray(self.neutral, np.float32),
+                    "adapt/contacts": np.asarray(self.contacts, np.uint8),
+                    "adapt/actions": np.asarray(self.actions).astype(str)})  # fmt: skip
+        return out
+
+
+def save_model(path: str | Path, record: ModelRecord, generator: dict, refine: dict,
+               adaptation: Adaptation | None = None) -> Path:  # fmt: skip
+    """Write ``record``, the networks' weights (name -> array) and what add-style needs to ``path`` atomically
+    (npz, no pickle)."""
     arrays = {"meta": np.array(record.to_json()), "norm/mean": record.mean, "norm/std": record.std}
     arrays.update({f"generator/{k}": np.asarray(v) for k, v in generator.items()})
     arrays.update({f"refine/{k}": np.asarray(v) for k, v in refine.items()})
+    if adaptation is not None:
+        arrays.update(adaptation.arrays())
     with atomic_output(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
     return Path(path)
@@ -103,7 +129,29 @@ def _is_torch_zip(path: Path) -> bool:
 
 def load_model_file(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray], dict[str, np.ndarray]]:
     """(record, generator weights, refine weights) of a model file; ValueError naming the file if it is not one."""
-    path = Path(path)
+    record, arrays = _read(Path(path), skip=("discriminator/", "adapt/"))  # add-style's part: not for stylizing
+    if arrays is None:
+        return _load_legacy(Path(path))
+    return record, _group(arrays, "generator"), _group(arrays, "refine")
+
+
+def load_adaptation(path: str | Path) -> Adaptation:
+    """The ``Adaptation`` part of a model file; ValueError naming the file when it has none."""
+    record, arrays = _read(Path(path))
+    if arrays is None or not record.discriminator_config or "adapt/neutral" not in arrays:
+        raise ValueError(f"{path}: this model file holds no discriminator and neutral windows (it was written "
+                         "before add-style existed); retrain it with this reslgan to add styles to it")  # fmt: skip
+    return Adaptation(_group(arrays, "discriminator"), arrays["adapt/neutral"], arrays["adapt/contacts"],
+                      arrays["adapt/actions"])  # fmt: skip
+
+
+def _group(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    return {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith(prefix + "/")}
+
+
+def _read(path: Path, skip: tuple[str, ...] = ()) -> tuple[ModelRecord | None, dict[str, np.ndarray] | None]:
+    """(record, arrays) of an npz model file, without the arrays whose name starts with one of ``skip``;
+    (None, None) for a torch-era file."""
     if path.is_dir():
         raise ValueError(f"{path}: is a folder, not a reslgan model file")
     try:
@@ -111,10 +159,10 @@ def load_model_file(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: model file not found") from None
     if _is_torch_zip(path) or not data.startswith(b"PK"):
-        return _load_legacy(path)
+        return None, None
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
+            arrays = {k: z[k] for k in z.files if not k.startswith(skip)}
     except Exception as exc:  # a truncated or foreign zip
         raise ValueError(f"{path}: not a readable reslgan model file ({exc})") from exc
     if "meta" not in arrays:
@@ -130,10 +178,7 @@ def load_model_file(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray
                          "upgrade reslgan")  # fmt: skip
     if meta.get("kind") != "gan":
         raise ValueError(f"{path}: expected a trained GAN model file, found kind {meta.get('kind')!r}")
-    record = ModelRecord(**meta, mean=arrays["norm/mean"], std=arrays["norm/std"])
-    gen = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("generator/")}
-    ref = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("refine/")}
-    return record, gen, ref
+    return ModelRecord(**meta, mean=arrays["norm/mean"], std=arrays["norm/std"]), arrays
 
 
 def _load_legacy(path: Path) -> tuple[ModelRecord, dict[str, np.ndarray], dict[str, np.ndarray]]:

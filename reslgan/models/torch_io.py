@@ -16,7 +16,7 @@ import torch
 
 from reslgan.atomic import atomic_output
 from reslgan.models.generator import Generator, GeneratorConfig
-from reslgan.models.record import LEGACY_GAN_FORMAT, ModelRecord, load_model_file, save_model
+from reslgan.models.record import LEGACY_GAN_FORMAT, Adaptation, ModelRecord, load_model_file, save_model
 from reslgan.models.refine import RefineConfig, RefineNet
 
 REFINE_FORMAT = "reslgan-refine-v1"
@@ -34,9 +34,15 @@ def _state(module: torch.nn.Module) -> dict[str, np.ndarray]:
     return {k: v.detach().cpu().numpy() for k, v in module.state_dict().items()}
 
 
-def save_trained(path: str | Path, generator: Generator, refine: RefineNet, meta: dict) -> Path:
-    """The GAN model file (``reslgan.models.record``, npz) of trained modules and the training's ``meta``."""
-    return save_model(path, ModelRecord.from_meta(meta), _state(generator), _state(refine))
+def save_trained(path: str | Path, generator: Generator, refine: RefineNet, meta: dict,
+                 discriminator: torch.nn.Module | None = None, neutral: np.ndarray | None = None,
+                 contacts: np.ndarray | None = None, actions: np.ndarray | None = None) -> Path:  # fmt: skip
+    """The GAN model file (``reslgan.models.record``, npz) of trained modules and the training's ``meta``; with
+    ``discriminator`` and the ``neutral`` windows (their ``contacts`` and ``actions``) also what add-style needs."""
+    adaptation = None
+    if discriminator is not None and neutral is not None:
+        adaptation = Adaptation(_state(discriminator), neutral, contacts, actions)
+    return save_model(path, ModelRecord.from_meta(meta), _state(generator), _state(refine), adaptation)
 
 
 def torch_networks(record: ModelRecord, gen: dict, ref: dict) -> tuple[Generator, RefineNet]:

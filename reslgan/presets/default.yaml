@@ -15,6 +15,7 @@ refine:
   val_every: 100
   checkpoint_every: 200
   keep_checkpoints: 2
+  exclude_styles: !spec {default: [], items: {type: string}}  # styles R never sees (the few-shot measurement: fewshot in the workflow config)
 generator:
   enc_hidden: 128
   hidden: 96
@@ -56,6 +57,8 @@ gan:
     foot_height: 100.0
   neutral_style: neutral
   min_windows_per_style: 8
+  exclude_styles: !spec {default: [], items: {type: string}}  # styles left out of G's and D's training (the few-shot measurement)
+  adaptation_windows: !spec {default: 128, minimum: 1}  # neutral train windows the model file keeps for `reslgan add-style`
   checkpoint_every: 250
   keep_checkpoints: 2
 inference:  # baked into the model file: how `reslgan stylize` and the evaluation run it

@@ -109,6 +109,16 @@ resources:
 
 evaluate: {}            # keys and defaults: reslgan/presets/evaluate.yaml
 
+# The few-shot measurement of `reslgan add-style` (target results/fewshot/summary.md): per style, a model trained
+# without it (R included), then the style added back from `clips` train-split clips of it, evaluated on the test split
+# beside the default model (results/models/gan_full.npz), which was trained with it from the start.
+fewshot:
+  styles: !spec {default: [youthful, feminine], items: {type: string}, minItems: 1}
+  clips: !spec {default: [1, 3, 10], items: {type: integer, minimum: 1}, minItems: 1}
+  steps: !spec {default: null, type: ["null", integer], minimum: 1}  # add-style steps (null: its default)
+  seed: !spec {default: 0, minimum: 0}
+  evaluate: !spec {default: {strengths: [1.0], pace_table: false, sample_gif_styles: 0}, type: object}  # over the `evaluate` section
+
 # Batch stylization by the workflow (target results/stylized): every BVH of `inputs` (files or folders) into every
 # style (null: all the model knows), with the `variant` model; OUT/<style>/<name>.bvh plus index.tsv and rejects.tsv.
 stylize:

@@ -9,6 +9,7 @@ between steps: a resumed run sees exactly the batches the uninterrupted one woul
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,7 @@ class WindowSet:
     mean: np.ndarray  # (66,) float32
     std: np.ndarray  # (66,) float32
     contacts: torch.Tensor | None = None  # (N, W, 4) float32 0/1 foot contacts, on the training device
+    actions: np.ndarray | None = None  # (N,) str action labels
 
     @property
     def n(self) -> int:
@@ -41,17 +43,22 @@ class WindowSet:
         return int(self.windows.shape[1])
 
 
-def load_window_set(index_path: Path, stats_path: Path, split: str, device: torch.device) -> WindowSet:
-    """Windows of ``split`` normalised with the stats file's mean/std."""
+def load_window_set(index_path: Path, stats_path: Path, split: str, device: torch.device,
+                    exclude: Sequence[str] = ()) -> WindowSet:  # fmt: skip
+    """Windows of ``split`` normalised with the stats file's mean/std, without those of the ``exclude`` styles
+    (a style left out of training, to measure ``reslgan add-style`` against; the stats stay the shards')."""
     windows, columns = load_windows(Path(index_path), split=split)
     contacts, _ = load_windows(Path(index_path), split=split, dataset="contacts")
     mean, std = load_stats(Path(stats_path))
     if windows.shape[0] and windows.shape[-1] != mean.shape[0]:
         raise ValueError(f"{index_path}: windows have {windows.shape[-1]} features, {stats_path} has {mean.shape[0]}")
+    styles = np.asarray(columns.get("style", np.zeros(len(windows))), dtype=str)
+    actions = np.asarray(columns.get("action", np.full(len(windows), "")), dtype=str)
+    keep = ~np.isin(styles, list(exclude))
+    windows, contacts, styles, actions = windows[keep], contacts[keep], styles[keep], actions[keep]
     norm = (windows - mean) / std if windows.shape[0] else windows
-    styles = np.asarray(columns.get("style", np.zeros(0)), dtype=str)
     return WindowSet(torch.from_numpy(np.ascontiguousarray(norm, np.float32)).to(device), styles, mean, std,
-                     torch.from_numpy(np.ascontiguousarray(contacts, np.float32)).to(device))  # fmt: skip
+                     torch.from_numpy(np.ascontiguousarray(contacts, np.float32)).to(device), actions)  # fmt: skip
 
 
 def epoch_permutation(seed: int, epoch: int, n: int, stream: int) -> np.ndarray:

@@ -39,7 +39,6 @@ from reslgan.models import (
 )
 from reslgan.pace import style_paces
 from reslgan.posture import window_posture_offsets
-from reslgan.shards import load_index
 from reslgan.train import checkpoint as ck
 from reslgan.train import resolve_config, total_steps
 from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles
@@ -193,6 +192,12 @@ class GanTrainer:
                 "lr_g": self.opt_g.param_groups[0]["lr"], "lr_d": self.opt_d.param_groups[0]["lr"]}  # fmt: skip
 
 
+def adaptation_sample(neutral_idx: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """The neutral train windows a model file keeps for add-style: ``n`` of them, a pure function of the seed."""
+    rng = np.random.default_rng([seed, 14])
+    return np.sort(rng.choice(neutral_idx, min(n, len(neutral_idx)), replace=False))
+
+
 def train_gan(
     index_path: Path, stats_path: Path, refine_path: Path, out_path: Path, log_path: Path, curve_path: Path,
     cfg: dict, variant: str, seed: int, device: str = "auto", threads: int | None = None,
@@ -211,7 +216,7 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
            cfg: dict, variant: str, seed: int, dev: torch.device) -> Path:  # fmt: skip
     gc = cfg["gan"]
     seed_everything(seed)
-    train = load_window_set(index_path, stats_path, "train", dev)
+    train = load_window_set(index_path, stats_path, "train", dev, list(gc["exclude_styles"]))
     trained_refine = load_refine(refine_path)
     if not (np.allclose(trained_refine.mean, train.mean) and np.allclose(trained_refine.std, train.std)):
         raise ValueError(f"{refine_path}: the refine net was trained with other normalisation stats than "
@@ -232,9 +237,7 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     if trainer.gen.n_out != prior.shape[1]:  # G predicts the root too (keep_root off): no prior on the root
         prior = np.concatenate([prior, np.zeros((len(targets), trainer.gen.n_out - prior.shape[1]))], axis=1)
     trainer.set_posture_prior(prior)
-    columns = load_index(index_path)
-    in_train = columns["split"] == "train"
-    paces = style_paces(raw, train.styles, columns["action"][in_train], neutral, targets)
+    paces = style_paces(raw, train.styles, train.actions, neutral, targets)
 
     def step(k: int) -> dict:
         t0 = time.perf_counter()
@@ -263,12 +266,16 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
         "styles": targets, "neutral": neutral, "mean": train.mean.tolist(), "std": train.std.tolist(),
         "generator_config": trainer.gen_config.to_dict(), "refine_config": trainer.refine.config.to_dict(),
         "discriminator_config": trainer.disc.config.to_dict(), "variant": variant, "fps": float(cfg["fps"]),
+        "excluded_styles": list(gc["exclude_styles"]),
         "refine_window": window, "refine_hop": int(stz["refine_hop"] or max(1, window // 2)),
         "refine_mode": trainer.refine_mode, "smooth_sigma_frames": trainer.smooth_sigma, "config": cfg, "seed": seed,
         "paces": paces,
         "steps": n_steps, "device": str(dev),
         "stats_path": str(stats_path), "refine_path": str(refine_path), "style_counts": counts,
     }  # fmt: skip
-    save_trained(out_path, trainer.published.cpu().eval(), trainer.refine.cpu(), ck.json_roundtrip(meta))
+    keep = adaptation_sample(batches.neutral_idx, int(gc["adaptation_windows"]), seed)
+    save_trained(out_path, trainer.published.cpu().eval(), trainer.refine.cpu(), ck.json_roundtrip(meta),
+                 trainer.disc.cpu().eval(), normalised[keep], train.contacts[keep].cpu().numpy(),
+                 train.actions[keep])  # fmt: skip
     publish(run, log_path, curve_path, CURVE_COLUMNS, f"Res-LGAN {variant} ({gc['adversarial']}, {dev})")
     return out_path

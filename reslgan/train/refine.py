@@ -61,8 +61,9 @@ def _pretrain(index_path: Path, stats_path: Path, out_path: Path, log_path: Path
               seed: int, dev: torch.device) -> Path:  # fmt: skip
     rc = cfg["refine"]
     seed_everything(seed)
-    train = load_window_set(index_path, stats_path, "train", dev)
-    val = load_window_set(index_path, stats_path, "val", dev)
+    exclude = list(rc["exclude_styles"])
+    train = load_window_set(index_path, stats_path, "train", dev, exclude)
+    val = load_window_set(index_path, stats_path, "val", dev, exclude)
     val_windows = val.windows if val.n else train.windows[: min(train.n, 256)]
     batches = RefineBatches(train, int(rc["batch_size"]), seed)
     n_steps = total_steps(rc, batches.steps_per_epoch)

@@ -207,6 +207,10 @@ properties:
             type: integer
           keep_checkpoints:
             type: integer
+          exclude_styles:
+            type: array
+            items:
+              type: string
       generator:
         type: object
         additionalProperties: false
@@ -317,6 +321,13 @@ properties:
             type: string
           min_windows_per_style:
             type: integer
+          exclude_styles:
+            type: array
+            items:
+              type: string
+          adaptation_windows:
+            type: integer
+            minimum: 1
           checkpoint_every:
             type: integer
           keep_checkpoints:
@@ -457,6 +468,31 @@ properties:
       training_logs:
         type: object
     description: defaults in reslgan/presets/evaluate.yaml
+  fewshot:
+    type: object
+    additionalProperties: false
+    properties:
+      styles:
+        type: array
+        items:
+          type: string
+        minItems: 1
+      clips:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        minItems: 1
+      steps:
+        type:
+        - 'null'
+        - integer
+        minimum: 1
+      seed:
+        type: integer
+        minimum: 0
+      evaluate:
+        type: object
   stylize:
     type: object
     additionalProperties: false
@@ -498,4 +534,5 @@ required:
 - train
 - resources
 - evaluate
+- fewshot
 - stylize
