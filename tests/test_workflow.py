@@ -230,3 +230,29 @@ def test_offline_download_is_one_clear_error(tmp_path: Path) -> None:
     errors = [line for line in str(failed.value).splitlines() if line.startswith("error: ")]
     assert len(errors) == 1 and "download.source" in errors[0]
     assert not (work / "data" / "catalog.tsv").exists()
+
+
+def test_fewshot_target(tmp_path: Path) -> None:
+    """results/fewshot/summary.md: a style left out of R and G, added back from 1 and 2 clips, evaluated beside the
+    model trained with it; the left-out model never saw the style, the added ones list it."""
+    from reslgan.models.record import load_model_file
+
+    work = workflow_copy(tmp_path)
+    overlay = work / "fewshot.yaml"
+    overlay.write_text("variants: [full]\nfewshot: {styles: [zombie], clips: [1, 2], steps: 4}\n")
+    proc = _snakemake(work, "results/fewshot/summary.md", "--configfile", "config/ci.yaml", str(overlay),
+                      timeout=1500)  # fmt: skip
+    jobs = _planned(proc)
+    assert jobs["pretrain_refine_fewshot"] == 1 and jobs["train_gan_fewshot"] == 1 and jobs["add_style_fewshot"] == 2
+    models = work / "results" / "fewshot" / "zombie" / "models"
+    left_out = load_model_file(models / "gan_full.npz")[0]
+    assert left_out.styles == ["tired"] and left_out.extra["excluded_styles"] == ["zombie"]
+    added = load_model_file(models / "added_2.npz")[0]
+    assert added.styles == ["tired", "zombie"] and len(added.extra["added_styles"]["zombie"]["clips"]) == 2
+    with open(work / "results" / "fewshot" / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    methods = {r["method"] for r in rows if r["group"] == "all"}
+    assert {"reslgan", "added_1", "added_2", "identity", "offset"} <= methods
+    assert all(r["style"] == "zombie" for r in rows)
+    assert all(float(r["add_style_cpu_s"]) > 0 for r in rows if r["method"].startswith("added_"))
+    assert "# Few-shot styles" in (work / "results" / "fewshot" / "summary.md").read_text()
