@@ -162,6 +162,26 @@ def _cmd_judge(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_convert_model(args: argparse.Namespace) -> int:
+    try:
+        import torch  # noqa: F401  (the torch-era format is a torch.save pickle: only torch reads it)
+    except ImportError:
+        raise ValueError(f"{args.file}: convert-model reads torch-era model files and needs torch "
+                         "(pip install 'reslgan[train]')") from None  # fmt: skip
+    from reslgan.models.record import FORMAT, is_npz_model_file, load_model_file
+    from reslgan.models.torch_io import convert_model
+
+    if is_npz_model_file(args.file):
+        raise ValueError(f"{args.file}: already a {FORMAT} (npz) model file; nothing to convert")
+    if Path(args.file).resolve() == Path(args.output).resolve():
+        raise ValueError(f"{args.output}: the output must not be the input file")
+    out = convert_model(args.file, args.output)
+    record, gen, ref = load_model_file(out)  # read back what was written, as stylize will
+    print(f"{out}: {FORMAT} v{record.version}, variant {record.variant}, {len(record.styles)} styles "
+          f"({', '.join(record.styles)}), {len(gen)} generator and {len(ref)} refine arrays")  # fmt: skip
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="reslgan",
@@ -247,6 +267,16 @@ def build_parser() -> argparse.ArgumentParser:
                    "the same for any number")
     p.add_argument("--list-styles", action="store_true", help="print the styles the model knows and exit")
     p.set_defaults(func=_cmd_stylize)
+
+    p = sub.add_parser("convert-model", help="torch-era GAN model file (.pt) → the torch-free .npz model file",
+                       description="Rewrite a GAN model file of the earlier torch format (reslgan-gan-v1, written "
+                       "with torch.save) as the npz model file that stylize reads without torch: the same weights "
+                       "and the same record, so the outputs are the same. The old file is read with "
+                       "torch.load(weights_only=True) and never runs code; the new one is written atomically. "
+                       "Needs torch (the train extra); the result works on the numpy-only install.")
+    p.add_argument("file", metavar="OLD.pt", help="torch-era model file (reslgan-gan-v1)")
+    p.add_argument("-o", "--output", required=True, metavar="NEW.npz", help="output model file (.npz)")
+    p.set_defaults(func=_cmd_convert_model)
     return parser
 
 

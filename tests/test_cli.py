@@ -20,7 +20,9 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "reslgan", *args], capture_output=True, text=True, timeout=120)
 
 
-@pytest.mark.parametrize("command", ["inspect", "features", "reconstruct", "download", "synth", "stylize", "judge"])
+@pytest.mark.parametrize(
+    "command", ["inspect", "features", "reconstruct", "download", "synth", "stylize", "judge", "convert-model"]
+)
 def test_every_subcommand_has_help(command: str) -> None:
     proc = _run(command, "--help")
     assert proc.returncode == 0 and "usage: reslgan " + command in proc.stdout

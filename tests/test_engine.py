@@ -86,7 +86,8 @@ def test_model_file_is_pickle_free_and_versioned(tmp_path: Path) -> None:
         load_model_file(newer)
 
 
-def test_torch_era_model_file_reads_and_converts(tmp_path: Path) -> None:
+def _legacy_file(tmp_path: Path) -> Path:
+    """A torch-era GAN model file (``reslgan-gan-v1``: ``torch.save`` of state_dicts and a meta dict, no prior)."""
     path = _model(tmp_path / "m.npz", keep_root=False, upsample="nearest", mode="full")
     record, gen, ref = load_torch_networks(path)
     meta = {**{k: getattr(record, k) for k in ("styles", "neutral", "fps", "variant", "refine_window", "refine_hop",
@@ -95,6 +96,19 @@ def test_torch_era_model_file_reads_and_converts(tmp_path: Path) -> None:
     old_state = {k: v for k, v in gen.state_dict().items() if k != "posture_prior"}  # written before the prior
     save_torch({"format": "reslgan-gan-v1", "generator": old_state, "refine": ref.state_dict(), "meta": meta},
                tmp_path / "old.pt")  # fmt: skip
+    return tmp_path / "old.pt"
+
+
+def _reslgan(*args: str, no_torch: bool = False) -> subprocess.CompletedProcess:
+    """``python -m reslgan ARGS`` in a subprocess; ``no_torch``: as on the numpy-only install (torch unimportable)."""
+    block = "import sys; sys.modules['torch'] = None; " if no_torch else ""
+    code = f"{block}import sys; from reslgan.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=ROOT_DIR,
+                          timeout=300)  # fmt: skip
+
+
+def test_torch_era_model_file_reads_and_converts(tmp_path: Path) -> None:
+    _legacy_file(tmp_path)
     feats = np.random.default_rng(5).normal(size=(60, 66))
     old = load_trained(tmp_path / "old.pt")
     converted = load_trained(convert_model(tmp_path / "old.pt", tmp_path / "new.npz"))
@@ -167,3 +181,76 @@ def test_stylize_path_imports_neither_torch_nor_scipy(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT_DIR, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "IMPORTED []" in proc.stdout and (tmp_path / "out.bvh").stat().st_size > 1000
+
+
+def test_convert_model_cli(tmp_path: Path) -> None:
+    """`reslgan convert-model OLD.pt -o NEW.npz`: same record, same weights, the same stylized motion."""
+    old = _legacy_file(tmp_path)
+    new = tmp_path / "out" / "new.npz"
+    proc = _reslgan("convert-model", str(old), "-o", str(new))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"{new}: reslgan-model v1, variant full, 3 styles (old, tired, zombie)")
+    assert not [p.name for p in new.parent.iterdir() if p != new]  # atomic: no temporary left beside it
+    with np.load(new, allow_pickle=False) as z:  # pickle-free, the npz layout of reslgan.models.record
+        assert {"meta", "norm/mean", "norm/std", "generator/posture_prior", "refine/enc.0.weight"} <= set(z.files)
+    (rec_old, gen_old, ref_old), (rec_new, gen_new, ref_new) = load_model_file(old), load_model_file(new)
+    assert rec_new.to_json() == rec_old.to_json()
+    assert np.array_equal(rec_new.mean, rec_old.mean) and np.array_equal(rec_new.std, rec_old.std)
+    for a, b in ((gen_old, gen_new), (ref_old, ref_new)):
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    feats = np.random.default_rng(8).normal(size=(90, 66))
+    before, after = load_trained(old), load_trained(new)
+    for style in ("old", "zombie"):
+        assert np.array_equal(before.stylize(feats, style, 0.8), after.stylize(feats, style, 0.8))
+
+
+@pytest.mark.parametrize("case", ["missing", "text", "npz", "refine", "same"])
+def test_convert_model_cli_bad_input_is_one_line(tmp_path: Path, case: str) -> None:
+    src, out = tmp_path / "in.pt", tmp_path / "new.npz"
+    if case == "text":
+        src.write_text("not a model file\n")
+        expect = f"{src}: not a readable reslgan model file"
+    elif case == "npz":
+        src = _model(tmp_path / "m.npz", keep_root=True, upsample="linear", mode="delta")
+        expect = f"{src}: already a reslgan-model (npz) model file; nothing to convert"
+    elif case == "refine":
+        save_torch({"format": "reslgan-refine-v1", "refine": {}, "meta": {}}, src)
+        expect = f"{src}: expected a 'reslgan-gan-v1' model file, found 'reslgan-refine-v1'"
+    elif case == "same":
+        src = out = _legacy_file(tmp_path)
+        expect = f"{out}: the output must not be the input file"
+    else:
+        expect = f"{src}: model file not found"
+    before = out.read_bytes() if out.exists() else None
+    proc = _reslgan("convert-model", str(src), "-o", str(out))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith(f"error: {expect}") and len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert (out.read_bytes() if out.exists() else None) == before  # nothing written, nothing overwritten
+    assert not [p.name for p in tmp_path.iterdir() if ".tmp" in p.name]  # no temporaries left
+
+
+def test_no_torch_error_names_a_command_that_converts(tmp_path: Path) -> None:
+    """Without torch a torch-era file is refused with a command to run; that command, run as written, converts."""
+    import re
+    import shlex
+
+    from reslgan.cli import main
+
+    old = _legacy_file(tmp_path)
+    proc = _reslgan("stylize", "--model", str(old), "--list-styles", no_torch=True)
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert "torch-era model file (reslgan-gan-v1)" in proc.stderr
+    command = shlex.split(re.search(r"\((reslgan convert-model [^)]*)\)", proc.stderr).group(1))
+    assert command == ["reslgan", "convert-model", str(old), "-o", "MODEL.npz"]
+    new = tmp_path / "MODEL.npz"
+    proc = _reslgan(*command[1:-1], str(new))  # where torch is installed
+    assert proc.returncode == 0, proc.stderr
+    proc = _reslgan("convert-model", str(old), "-o", str(new), no_torch=True)  # and where it is not: says why
+    assert proc.returncode == 2 and proc.stderr.startswith(f"error: {old}: convert-model reads torch-era model "
+                                                           "files and needs torch"), proc.stderr  # fmt: skip
+    assert main(["synth", str(tmp_path / "synth"), "--clips-per-style", "1", "--styles", "neutral", "--actions",
+                 "walk", "--seconds", "1"]) == 0  # fmt: skip
+    bvh = next((tmp_path / "synth").rglob("*.bvh"))
+    proc = _reslgan("stylize", "--model", str(new), "--style", "tired", str(bvh), "-o", str(tmp_path / "o.bvh"),
+                    no_torch=True)  # fmt: skip
+    assert proc.returncode == 0 and (tmp_path / "o.bvh").stat().st_size > 1000, proc.stderr

@@ -101,6 +101,22 @@ def _is_torch_zip(path: Path) -> bool:
         return False
 
 
+def is_npz_model_file(path: str | Path) -> bool:
+    """Whether ``path`` is a readable model file of this (npz) format; False for torch-era and foreign files."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            if fh.read(2) != b"PK" or _is_torch_zip(path):
+                return False
+    except OSError:
+        return False
+    try:
+        load_model_file(path)
+    except (ValueError, OSError):
+        return False
+    return True
+
+
 def load_model_file(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray], dict[str, np.ndarray]]:
     """(record, generator weights, refine weights) of a model file; ValueError naming the file if it is not one."""
     path = Path(path)

@@ -62,7 +62,8 @@ def _load(path: Path, fmt: str) -> dict:
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: model file not found") from None
     except Exception as exc:  # a truncated or foreign file
-        raise ValueError(f"{path}: not a readable reslgan model file ({exc})") from exc
+        raise ValueError(f"{path}: not a readable reslgan model file (neither npz nor torch.save: "
+                         f"{type(exc).__name__}: {exc})") from exc  # fmt: skip
     if not isinstance(obj, dict) or obj.get("format") != fmt:
         got = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
         raise ValueError(f"{path}: expected a {fmt!r} model file, found {got!r}")
