@@ -21,9 +21,11 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -ra
 
-# make test-blender: Blender's own BVH importer against our FK (tests/test_blender.py, marker `blender`).
-# The `blender` extra's bpy (Python 3.11 only, ~1 GB with its numpy<2 pin) goes into its own venv so the
-# project's NumPy is left alone; the X11/GL libraries bpy links are apt-installed only if ldd misses one.
+# make test-blender: Blender's own BVH importer against our FK, and `reslgan stylize` in Blender's Python
+# (tests/test_blender.py, marker `blender`). The `blender` extra's bpy (Python 3.11 only, ~1 GB with its numpy<2
+# pin) goes into its own venv so the project's NumPy is left alone; reslgan goes in with --no-deps and only its
+# base dependencies (numpy, which bpy's 1.x satisfies, and PyYAML): no torch, no scipy, as in Blender. The
+# X11/GL libraries bpy links are apt-installed only if ldd misses one.
 BLENDER_PYTHON ?= $(BIN)/python
 BLENDER_VENV ?= $(VENV)/blender
 BPY_APT := libx11-6 libxext6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libsm6 libice6 libgl1
@@ -32,6 +34,8 @@ test-blender: $(STAMP)
 	@$(BLENDER_PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "bpy needs Python 3.11 (found " + sys.version.split()[0] + "); set BLENDER_PYTHON=python3.11")'
 	test -x $(BLENDER_VENV)/bin/python || $(BLENDER_PYTHON) -m venv $(BLENDER_VENV)
 	$(BLENDER_VENV)/bin/python -m pip install -q "$$($(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["blender"])')"
+	$(BLENDER_VENV)/bin/python -m pip install -q --no-deps -e .
+	$(BLENDER_VENV)/bin/python -m pip install -q $$($(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"])')
 	! ldd $(BLENDER_VENV)/lib/python3.11/site-packages/bpy/__init__.so | grep 'not found' || \
 		{ apt-get update -q && apt-get install -y -q --no-install-recommends $(BPY_APT); }
 	RESLGAN_BPY_PYTHON=$(abspath $(BLENDER_VENV))/bin/python $(BIN)/python -m pytest -q -ra -m blender tests/test_blender.py

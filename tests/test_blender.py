@@ -7,6 +7,9 @@ through every frame and writes the world position of every pose bone's head (= t
 the test maps Blender's Z-up axes back to ours and compares with
 ``kinematics.motion_positions(bvh.read(file))``.
 
+``reslgan stylize`` also runs in that interpreter, as it would inside Blender: NumPy 1.x (bpy's pin), no torch,
+no scipy, reslgan installed with its base dependencies only (numpy, PyYAML), and writes the same BVH as here.
+
 Blender runs in a subprocess, in its own interpreter: ``bpy`` wheels pin ``numpy<2`` (their C module
 is built against NumPy 1.x and warns, "may crash", under NumPy 2), so ``make test-blender`` puts
 ``bpy`` into a separate venv (``.venv/blender``) instead of downgrading the project's NumPy. The
@@ -205,3 +208,118 @@ def test_real_stylize_output(tmp_path: Path, shared_mocap: Path, tiny_model: Pat
     out = tmp_path / "12_01_tired.bvh"
     stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, fix_feet=True)
     assert check_against_blender(out, tmp_path) < TOLERANCE_M
+
+
+# ------------------------------------------------------------------- stylize in Blender's Python (numpy only)
+
+# Runs inside the bpy interpreter: what it has and lacks, then stylize in-process beside bpy (as an add-on would).
+# argv: model, style, input BVH, output BVH, JSON output path.
+BPY_STYLIZE_SCRIPT = r"""
+import importlib.util
+import json
+import sys
+
+import numpy
+
+model, style, src, dst, out_path = sys.argv[-5:]
+absent = {name: importlib.util.find_spec(name) is None for name in ("torch", "scipy", "h5py", "pyarrow")}
+import bpy  # noqa: E402
+
+import reslgan  # noqa: E402
+from reslgan import stylize  # noqa: E402
+
+stylize.stylize_file(model, style, src, dst)
+loaded = sorted({m.split(".")[0] for m in sys.modules} & {"torch", "scipy", "h5py", "pyarrow", "matplotlib"})
+with open(out_path, "w") as fh:
+    json.dump({"numpy": numpy.__version__, "absent": absent, "loaded": loaded, "reslgan": reslgan.__file__,
+               "blender": bpy.app.version_string, "executable": sys.executable}, fh)
+"""
+
+
+def _small_model(path: Path) -> Path:
+    """A small untrained GAN model file (the real npz format; fixed seeds): G with a posture prior, R, delta mode."""
+    import torch
+
+    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
+
+    torch.manual_seed(0)
+    gen = Generator(3, GeneratorConfig(enc_hidden=32, hidden=32, keep_root=True, output_init_scale=3.0))
+    with torch.no_grad():
+        gen.posture_prior.normal_(0.0, 0.3)
+    ref = RefineNet(RefineConfig(channels=(16, 16), upsample="linear"))
+    meta = {"styles": ["old", "tired", "zombie"], "neutral": "neutral", "mean": [0.0] * 66, "std": [1.0] * 66,
+            "generator_config": gen.config.to_dict(), "refine_config": ref.config.to_dict(), "variant": "full",
+            "fps": FPS, "refine_window": 32, "refine_hop": 16, "refine_mode": "delta", "smooth_sigma_frames": 3.0}
+    save_trained(path, gen.eval(), ref.eval(), meta)
+    return path
+
+
+def _run_bpy_python(args: list[str], tmp_path: Path) -> subprocess.CompletedProcess:
+    """The bpy interpreter as a user runs it: reslgan from its own install (no PYTHONPATH), outside the checkout."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    return subprocess.run([BPY_PYTHON, *args], capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env,
+                          check=False)  # fmt: skip
+
+
+def _source_bvh(tmp_path: Path, shared: Path | None) -> Path:
+    """The real CMU 12_01 (with ../shared/mocap), else a synthetic neutral walk on the CMU skeleton (120 fps)."""
+    if shared is not None:
+        return shared / "cmu/mb2010/12_01.bvh"
+    from reslgan import synthetic
+
+    path = tmp_path / "neutral_walk.bvh"  # with a T-pose frame 0, as `reslgan synth` writes
+    bvh.write(synthetic.generate_clip("neutral", "walk", seed=5, seconds=2.5), path)
+    return path
+
+
+@pytest.mark.parametrize("source", ["synthetic", pytest.param("real", marks=pytest.mark.shared)])
+def test_stylize_in_blenders_python_numpy_only(tmp_path: Path, source: str, request: pytest.FixtureRequest) -> None:
+    """`python -m reslgan stylize` in the bpy venv (NumPy 1.x, neither torch nor scipy) writes our BVH (≤ 1e-5 m)."""
+    if os.path.abspath(BPY_PYTHON) == os.path.abspath(sys.executable):  # not resolved: venvs link one binary
+        pytest.skip("bpy is in this interpreter, which has torch and scipy; the numpy-only check needs bpy's own "
+                    "venv (make test-blender: .venv/blender) or RESLGAN_BPY_PYTHON")  # fmt: skip
+    from reslgan.cli import main
+
+    shared = request.getfixturevalue("shared_mocap") if source == "real" else None
+    src, model = _source_bvh(tmp_path, shared), _small_model(tmp_path / "small.npz")
+    # Here (NumPy 2, torch installed): the reference output, and the input unchanged (strength 0).
+    assert main(["stylize", "--model", str(model), "--style", "tired", str(src), "-o", str(tmp_path / "here.bvh")]) == 0
+    assert main(["stylize", "--model", str(model), "--style", "tired", "--strength", "0", str(src), "-o",
+                 str(tmp_path / "unchanged.bvh")]) == 0  # fmt: skip
+
+    # There: what the interpreter has, then stylize beside bpy in one process.
+    probe, facts = tmp_path / "bpy_stylize.py", tmp_path / "bpy_stylize.json"
+    probe.write_text(BPY_STYLIZE_SCRIPT)
+    proc = _run_bpy_python([str(probe), str(model), "tired", str(src), str(tmp_path / "addon.bvh"), str(facts)],
+                           tmp_path)  # fmt: skip
+    assert proc.returncode == 0 and facts.is_file(), (
+        f"stylize in {BPY_PYTHON} failed ({proc.returncode}; `make test-blender` installs reslgan there with "
+        f"pip install --no-deps -e . and PyYAML):\n{proc.stderr[-4000:]}"
+    )
+    info = json.loads(facts.read_text())
+    print(f"{BPY_PYTHON}: NumPy {info['numpy']}, Blender {info['blender']}, reslgan from {info['reslgan']}")
+    assert int(info["numpy"].split(".")[0]) == 1, f"NumPy {info['numpy']} in {BPY_PYTHON}: expected bpy's 1.x"
+    assert info["absent"] == {"torch": True, "scipy": True, "h5py": True, "pyarrow": True}, info["absent"]
+    assert info["loaded"] == []
+    assert Path(info["reslgan"]).resolve().is_relative_to(REPO), (
+        f"{BPY_PYTHON} imports reslgan from {info['reslgan']}, not this checkout ({REPO}): reinstall it there"
+    )
+
+    # There, as a user runs it: the console entry point's module.
+    proc = _run_bpy_python(["-W", "error::DeprecationWarning", "-m", "reslgan", "stylize", "--model", str(model),
+                            "--style", "tired", str(src), "-o", str(tmp_path / "there.bvh")], tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert proc.stdout.startswith(f"{tmp_path / 'there.bvh'}: ")
+
+    here = bvh.read(tmp_path / "here.bvh")
+    reference = motion_positions(here)
+    changed = np.linalg.norm(reference - motion_positions(bvh.read(tmp_path / "unchanged.bvh")), axis=-1).max()
+    assert changed > 0.01, f"the model hardly changes the motion ({changed * 1e3:.2f} mm): the check would be vacuous"
+    for name in ("there.bvh", "addon.bvh"):
+        motion = bvh.read(tmp_path / name)
+        assert motion.skeleton.names == CANONICAL.names and motion.n_frames == here.n_frames
+        assert motion.fps == pytest.approx(here.fps, rel=1e-9)
+        err = np.linalg.norm(motion_positions(motion) - reference, axis=-1).max()
+        print(f"{source} {name}: {motion.n_frames} frames, max joint distance to this interpreter's output "
+              f"{err * 1e3:.6f} mm (the model moves joints up to {changed * 1e3:.1f} mm)")  # fmt: skip
+        assert err <= 1e-5, f"{name}: {err:.2e} m from the output under NumPy {np.__version__}"

@@ -254,3 +254,14 @@ def test_no_torch_error_names_a_command_that_converts(tmp_path: Path) -> None:
     proc = _reslgan("stylize", "--model", str(new), "--style", "tired", str(bvh), "-o", str(tmp_path / "o.bvh"),
                     no_torch=True)  # fmt: skip
     assert proc.returncode == 0 and (tmp_path / "o.bvh").stat().st_size > 1000, proc.stderr
+
+
+def test_base_install_is_numpy_and_pyyaml() -> None:
+    """`pip install reslgan` (what make test-blender puts beside bpy) pulls numpy and PyYAML only, numpy 1.x allowed."""
+    import re
+    import tomllib
+
+    deps = tomllib.loads((ROOT_DIR / "pyproject.toml").read_text())["project"]["dependencies"]
+    names = {re.match(r"[A-Za-z0-9_.-]+", d).group(0).lower(): d for d in deps}
+    assert set(names) == {"numpy", "pyyaml"}, deps
+    assert "<2" not in names["numpy"] and ">=2" not in names["numpy"], names["numpy"]  # 1.x (bpy) and 2.x
