@@ -34,8 +34,8 @@ test-blender: $(STAMP)
 	@$(BLENDER_PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "bpy needs Python 3.11 (found " + sys.version.split()[0] + "); set BLENDER_PYTHON=python3.11")'
 	test -x $(BLENDER_VENV)/bin/python || $(BLENDER_PYTHON) -m venv $(BLENDER_VENV)
 	$(BLENDER_VENV)/bin/python -m pip install -q "$$($(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["blender"])')"
-	$(BLENDER_VENV)/bin/python -m pip install -q --no-deps -e .
 	$(BLENDER_VENV)/bin/python -m pip install -q $$($(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["dependencies"])')
+	$(BLENDER_VENV)/bin/python -m pip install -q --no-deps -e .
 	! ldd $(BLENDER_VENV)/lib/python3.11/site-packages/bpy/__init__.so | grep 'not found' || \
 		{ apt-get update -q && apt-get install -y -q --no-install-recommends $(BPY_APT); }
 	RESLGAN_BPY_PYTHON=$(abspath $(BLENDER_VENV))/bin/python $(BIN)/python -m pytest -q -ra -m blender tests/test_blender.py
