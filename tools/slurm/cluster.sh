@@ -123,7 +123,9 @@ SlurmctldPidFile=$STATE/slurmctld.pid
 SlurmdPidFile=$STATE/slurmd.pid
 SlurmctldLogFile=$STATE/log/slurmctld.log
 SlurmdLogFile=$STATE/log/slurmd.log
-ProctrackType=proctrack/linuxproc
+# pgid, not linuxproc: linuxproc finds a job's processes through their parents, so one reparented to init (a
+# scancelled job's Snakemake that hangs in its shutdown after its batch shell died) escapes the final SIGKILL
+ProctrackType=proctrack/pgid
 TaskPlugin=task/none
 SchedulerType=sched/backfill
 SelectType=select/cons_tres
