@@ -165,3 +165,15 @@ def test_checker_weights_bit_identical(tmp_path: Path) -> None:
     check_run.cmd_weights(type("A", (), {"a": tmp_path / "a.npz", "b": tmp_path / "b.npz"})())
     with pytest.raises(SystemExit):
         check_run.cmd_weights(type("A", (), {"a": tmp_path / "a.npz", "b": tmp_path / "c.npz"})())
+
+
+def test_checker_finds_processes_of_the_runs_jobs(tmp_path: Path) -> None:
+    """`leftovers`: a process whose environment names one of the run's SLURM jobs is found, others are not."""
+    for pid, env in (("101", b"PATH=/bin\0SLURM_JOB_ID=11\0"), ("102", b"SLURM_JOB_ID=7\0"), ("103", b"HOME=/\0")):
+        (tmp_path / pid).mkdir()
+        (tmp_path / pid / "environ").write_bytes(env)
+        (tmp_path / pid / "cmdline").write_bytes(b"python\0-m\0snakemake\0")
+    (tmp_path / "104").mkdir()  # unreadable (gone meanwhile): skipped
+    (tmp_path / "self").mkdir()
+    assert check_run.job_processes({"11", "12"}, tmp_path) == [(101, "11", "python -m snakemake")]
+    assert check_run.job_processes({"12"}, tmp_path) == []

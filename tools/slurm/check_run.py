@@ -4,6 +4,7 @@
     check_run.py metrics A.parquet B.parquet                            equal, timing columns aside
     check_run.py weights A.pt|A.npz B.pt|B.npz                          every tensor equal (weights_only / npz load)
     check_run.py resume --log RUN.log --rule train_gan --max-steps N    the killed job's rerun resumed
+    check_run.py leftovers --log RUN.log [--log ...] [--wait S]         no process of those SLURM jobs is left here
 
 Each prints what it compared and exits 1 (with the reason) when a check fails.
 """
@@ -15,6 +16,7 @@ import math
 import re
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -219,6 +221,38 @@ def cmd_resume(args: argparse.Namespace) -> None:
           f"resubmitted as {second}, which resumed at step {step} of {args.max_steps}")
 
 
+def job_processes(job_ids: set[str], proc: Path = Path("/proc")) -> list[tuple[int, str, str]]:
+    """(pid, SLURM job id, command line) of every process on this host whose environment has one of ``job_ids``."""
+    found = []
+    for entry in proc.iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            env = (entry / "environ").read_bytes().split(b"\0")
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+        except OSError:  # gone meanwhile, a kernel thread, or not ours to read
+            continue
+        job = next((v[len(b"SLURM_JOB_ID="):].decode() for v in env if v.startswith(b"SLURM_JOB_ID=")), None)
+        if job in job_ids:
+            found.append((int(entry.name), job, cmdline))
+    return sorted(found)
+
+
+def cmd_leftovers(args: argparse.Namespace) -> None:
+    """A finished or cancelled job leaves no process behind (e.g. one reparented to init that SLURM lost track of)."""
+    job_ids = {m.group(2) for log in args.log for line in Path(log).read_text().splitlines()
+               if (m := SUBMITTED.search(line))}  # fmt: skip
+    if not job_ids:
+        fail(f"no SLURM submissions in {args.log}")
+    deadline = time.monotonic() + args.wait  # a cancelled job's processes get SIGKILL only after KillWait
+    while (left := job_processes(job_ids)) and time.monotonic() < deadline:
+        time.sleep(1)
+    if left:
+        fail(f"{len(left)} processes of this run's SLURM jobs are still alive {args.wait:g} s after the run:\n"
+             + "\n".join(f"  pid {pid} (SLURM job {job}): {cmd[:200]}" for pid, job, cmd in left))
+    print(f"OK: no process of this run's {len(job_ids)} SLURM jobs is left on this host")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="cmd", required=True)
@@ -234,8 +268,12 @@ def main() -> None:
     p.add_argument("--log", required=True)
     p.add_argument("--rule", required=True)
     p.add_argument("--max-steps", type=int, required=True)
+    p = sub.add_parser("leftovers")
+    p.add_argument("--log", required=True, action="append", help="a Snakemake log of the run (repeatable)")
+    p.add_argument("--wait", type=float, default=60.0, help="seconds to wait for processes to go (default 60)")
     args = parser.parse_args()
-    {"jobs": cmd_jobs, "metrics": cmd_metrics, "weights": cmd_weights, "resume": cmd_resume}[args.cmd](args)
+    {"jobs": cmd_jobs, "metrics": cmd_metrics, "weights": cmd_weights, "resume": cmd_resume,
+     "leftovers": cmd_leftovers}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@
 #     a checkpoint every 20 steps); once a checkpoint exists the job is scancelled; the profile's
 #     `retries: 1` resubmits it, the rerun must log "resuming at step N", and its weights (model file and
 #     final checkpoint) must equal an uninterrupted local run's.
+#  4. No process of any of these SLURM jobs is left on this host (the scancelled job's included).
 #
 # Environment: BIN (the venv's bin, default .venv/bin), RESLGAN_SLURM_ARGS (replaces the plugin options
 # for this cluster, default: --slurm-no-account --slurm-status-command squeue
@@ -159,4 +160,7 @@ say "local run done"
 "${CHECK[@]}" weights "$WORK/local/results/models/gan_full.npz" "$WORK/slurm/results/models/gan_full.npz"
 last=$(basename "$(compgen -G "$WORK/local/$ckpt/step_*.pt" | sort | tail -1)")
 "${CHECK[@]}" weights "$WORK/local/$ckpt/$last" "$WORK/slurm/$ckpt/$last"
+
+# 4. nothing of the jobs left running (a scancelled job's processes included)
+"${CHECK[@]}" leftovers --log "$WORK/slurm.log" --log "$WORK/resume.log"
 ok=1
