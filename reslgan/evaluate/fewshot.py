@@ -20,13 +20,18 @@ import numpy as np
 from reslgan.atomic import write_text
 from reslgan.evaluate.aggregate import read_csv_rows
 from reslgan.evaluate.report import markdown_table
+from reslgan.pace import WALK_ACTIONS
 from reslgan.shards import load_index
 
 
 def choose_clips(index_path: Path, style: str, n: int, seed: int) -> list[Path]:
-    """The first ``n`` of a seeded order of the train-split clips of ``style`` (so 1 ⊂ 3 ⊂ 10), as BVH paths."""
+    """The first ``n`` of a seeded order of the train-split walks and turns of ``style`` (so 1 ⊂ 3 ⊂ 10), as BVH
+    paths: the clips a user adding a walking style would give (runs only when there are too few walks)."""
     columns = load_index(Path(index_path))
     where = (columns["split"] == "train") & (columns["style"] == style)
+    walks = where & np.isin(np.asarray(columns["action"]).astype(str), WALK_ACTIONS)
+    if len(set(np.asarray(columns["source"])[walks])) >= n:
+        where = walks
     sources = sorted(set(np.asarray(columns["source"])[where].astype(str)))
     if len(sources) < n:
         raise ValueError(f"{index_path}: style {style!r} has {len(sources)} train clips, fewer than the {n} asked for")

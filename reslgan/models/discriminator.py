@@ -85,7 +85,11 @@ class Discriminator(nn.Module):
             raise ValueError(
                 f"discriminator input must be (B, T>=2, {self.config.n_features}), got {tuple(x.shape)}"
             )
+        phi = self.features(x)
+        return self.score(phi).squeeze(1) + (self.style_embedding(style) * phi).sum(dim=1)
+
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """phi (B, C): what D sees of the pose (feature module) and its changes (difference module), merged."""
         x = x[..., : self.config.n_seen]
         diff = x[:, 1:] - x[:, :-1]
-        phi = self.merge(torch.cat([self.feature(x), self.difference(diff)], dim=1))
-        return self.score(phi).squeeze(1) + (self.style_embedding(style) * phi).sum(dim=1)
+        return self.merge(torch.cat([self.feature(x), self.difference(diff)], dim=1))

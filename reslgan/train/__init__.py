@@ -19,7 +19,7 @@ from reslgan import config
 PRESET_NAMES = config.PRESET_NAMES
 #: ``reslgan add-style`` defaults (``reslgan.train.add_style``; here so the CLI's parser needs no torch).
 ADD_STYLE_STEPS = 300
-ADD_STYLE_LR = 5e-3
+ADD_STYLE_LR = 1e-2
 
 
 class TrainingDivergedError(RuntimeError):

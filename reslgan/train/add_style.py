@@ -7,9 +7,17 @@ so a known style's output cannot change (a test holds it), and a few clips canno
 
 - G's posture row starts at the clips' mean pose offset from the model's neutral windows moving at the same speed
   (``reslgan.posture``, as in training); its embedding and D's row start at the mean of the known styles' rows.
-- D's real windows are the clips' windows, each neutral input paired with the clips' windows whose root moves
-  most like it (``gan.pairing: speed``); G's loss is the model's own: the adversarial term plus its content terms
-  with the training config's weights, on the output a user gets (``gan.adversarial_on``).
+- The real windows are the clips' windows, each neutral input paired with the clips' windows whose root moves
+  most like it (``gan.pairing: speed``), and the neutral inputs are the model file's neutral windows of the clips'
+  kind of motion (``--action``: walks and turns for a walk); a walk's offset from a neutral jump is not a style.
+- G's loss: D's features (``Discriminator.features``, what it sees of the pose and of its changes), averaged over
+  the batch and matched to those of the paired clip windows (each feature scaled by its spread over the clips),
+  plus the model's content terms with the training config's weights, on the output a user gets
+  (``gan.adversarial_on``). Not the adversarial term: on the val split, one new G row against a frozen D and one
+  trained D row fooled that linear critic with motion the judges called neither the style nor the action (style
+  and action recognised 0 %), while matching D's features kept the action and reached the style (see
+  docs/results.md). D's new row is still trained as the new style's critic (WGAN-GP), for the score below and for
+  the model file.
 - The neutral inputs, D and its config come from the model file (``reslgan.models.record.Adaptation``).
 - The new rows are averaged over the last half of the steps (the saved model depends less on where it stopped).
 
@@ -38,7 +46,7 @@ from reslgan.batch import collect_inputs
 from reslgan.features import N_POSE
 from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
 from reslgan.models.record import Adaptation, ModelRecord, load_adaptation, load_model_file, save_model
-from reslgan.pace import style_paces
+from reslgan.pace import WALK_ACTIONS, style_paces
 from reslgan.posture import nearest_in_pool, posture_offsets, root_descriptors
 from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS
 from reslgan.windows import window_starts
@@ -212,7 +220,9 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     rng = np.random.default_rng([seed, 15])
     gc = record.config.get("gan", {})
     mean, std = record.mean.astype(np.float32), record.std.astype(np.float32)
-    neutral = adaptation.neutral.astype(np.float32)
+    kind_of = _same_kind(adaptation.actions.astype(str), action)
+    neutral = adaptation.neutral[kind_of].astype(np.float32)
+    contacts_n = adaptation.contacts[kind_of].astype(np.float32)
     real = ((style_clips.windows - mean) / std).astype(np.float32)
     raw_neutral = neutral * std + mean
     desc_n, desc_r = root_descriptors(raw_neutral), root_descriptors(style_clips.windows)
@@ -229,9 +239,10 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     index = record.styles.index(name) if name in record.styles else len(record.styles)
     net = _NewStyle(record, gen, ref, adaptation, index, prior)
     candidates = nearest_in_pool(desc_n, desc_r, k)  # (Nn, k) clip windows paired with each neutral window
-    x_all, c_all, r_all = torch.from_numpy(neutral), torch.from_numpy(adaptation.contacts.astype(np.float32)), \
+    x_all, c_all, r_all = torch.from_numpy(neutral), torch.from_numpy(contacts_n), \
         torch.from_numpy(real)  # fmt: skip
-    weights = {k_: float(v) for k_, v in gc.get("weights", {}).items()}
+    # the content terms' weights are the model's; the feature match has weight 1 (it stands where adversarial was)
+    weights = {**{k_: float(v) for k_, v in gc.get("weights", {}).items()}, "feature_match": 1.0}
     recon = losses.ReconstructionLoss(mean, std, record.fps)
     kind = str(gc.get("adversarial", "wgan-gp"))
     gp_weight, drift = float(gc.get("gp_weight", 10.0)), float(gc.get("drift_weight", 1e-3))
@@ -248,6 +259,8 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
             margin = float(net.score(probe_real).mean() - net.score(out).mean())
             return margin, _posture_reached(out, probe, offset)
 
+    with torch.no_grad():
+        phi_scale = net.d.features(r_all).var(0) + 1e-6
     margin0, posture0 = measure()
     average: list[torch.Tensor] | None = None
     averaged = 0
@@ -269,7 +282,9 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
         d_loss.backward()
         opt_d.step()
         net.d_row.requires_grad_(False)
-        terms = {"adversarial": losses.g_adversarial(net.score(judged), kind)}
+        # G: D's view of its outputs, matched on average to D's view of the paired clip windows (module docstring)
+        phi_fake, phi_real = net.d.features(judged), net.d.features(r).detach()
+        terms = {"feature_match": (((phi_fake.mean(0) - phi_real.mean(0)) ** 2) / phi_scale).mean()}
         terms.update(recon(judged, x, contacts))
         if weights.get("refine", 0.0) != 0.0:
             refined = net.r(motion) if net.mode == "none" else out
@@ -286,7 +301,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
             average = [r_.clone() for r_ in rows] if average is None else [
                 a + (r_ - a) / averaged for a, r_ in zip(average, rows, strict=True)]  # fmt: skip
         if (step + 1) % 10 == 0:
-            bar.set_postfix(d=f"{d_loss.item():.3g}", g_adv=f"{terms['adversarial'].item():.3g}", refresh=False)
+            bar.set_postfix(d=f"{d_loss.item():.3g}", match=f"{terms['feature_match'].item():.3g}", refresh=False)
     bar.close()
     with torch.no_grad():
         net.g_embedding.copy_(average[0])
@@ -301,9 +316,10 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     new_d = {k_: np.array(v, copy=True) for k_, v in adaptation.discriminator.items()}
     new_d["style_embedding.weight"] = _put_row(adaptation.discriminator["style_embedding.weight"], net.d_row, index)
     styles = list(record.styles) if index < len(record.styles) else [*record.styles, name]
-    pace = style_paces(np.concatenate([raw_neutral, style_clips.windows]), np.array(["n"] * len(neutral) + [name] *
-                       len(real)), np.concatenate([adaptation.actions.astype(str), np.full(len(real), action)]),
-                       "n", [name])[name]  # fmt: skip
+    pace_styles = np.array(["n"] * len(neutral) + [name] * len(real))
+    pace_actions = np.concatenate([adaptation.actions[kind_of].astype(str), np.full(len(real), action)])
+    pace = style_paces(np.concatenate([raw_neutral, style_clips.windows]), pace_styles, pace_actions, "n",
+                       [name])[name]  # fmt: skip
     added = dict(record.extra.get("added_styles", {}))
     added[name] = {"clips": style_clips.files, "windows": int(len(real)), "steps": steps, "seed": seed, "lr": lr,
                    "batch_size": b, "action": action, "base_model": str(model_path),
@@ -315,6 +331,16 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     save_model(out_path, new_record, new_gen, ref, Adaptation(new_d, adaptation.neutral, adaptation.contacts,
                                                               adaptation.actions))  # fmt: skip
     return AddStyleResult(out_path, name, style_clips, steps, seconds, margin0, margin1, posture0, posture1)
+
+
+def _same_kind(actions: np.ndarray, action: str) -> np.ndarray:
+    """Which neutral windows show the clips' kind of motion (walks and turns, runs and dashes, else the same
+    action; all when none does). Why: a style's posture is measured against neutral motion of the same kind, and a
+    walk's offset from a neutral jump or a stretch is not a style."""
+    groups = (tuple(WALK_ACTIONS), ("run", "dash"))
+    wanted = next((g for g in groups if action in g), (action,))
+    keep = np.isin(actions, wanted)
+    return keep if keep.any() else np.ones(len(actions), bool)
 
 
 def _put_row(table: np.ndarray, row: torch.Tensor, index: int) -> np.ndarray:

@@ -59,7 +59,7 @@ rule add_style_fewshot:
     params:
         steps=FEWSHOT["steps"],
         seed=FEWSHOT["seed"],
-    threads: 2
+    threads: 1
     log:
         results_path("fewshot/{style}/logs/add_style_{clips}.log"),
     benchmark:
