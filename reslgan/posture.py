@@ -19,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from reslgan.features import N_POSE, ROOT
+from reslgan.pace import WALK_ACTIONS
 
 #: How the offset is measured (the module docstring); ``none`` is no prior (a zero offset).
 POSTURE_PRIORS = ("none", "speed", "plain")
@@ -73,12 +74,27 @@ def posture_offsets(
 
 def window_posture_offsets(
     windows: np.ndarray, styles: np.ndarray, neutral: str, targets: Sequence[str], mode: str = "speed",
-    k: int = 16, raw: np.ndarray | None = None,
+    k: int = 16, raw: np.ndarray | None = None, actions: np.ndarray | None = None,
 ) -> np.ndarray:  # fmt: skip
     """``posture_offsets`` of windows (N, W, 66): (len(targets), 63) in the units of ``windows``.
 
-    ``raw``: the same windows unnormalised, for the root descriptors (default: ``windows`` itself).
+    ``raw``: the same windows unnormalised, for the root descriptors (default: ``windows`` itself). ``actions``
+    (N,): measure on the walks and turns only (``WALK_ACTIONS``), the kind of motion a style is judged and used on:
+    a style's offset from neutral jumps, stretches or runs paired by root speed is the difference of the actions,
+    not of the styles (it halved the old and tired offsets and turned them by 40-50 degrees on the shared data). A
+    target style with no walk falls back to all of its windows.
     """
     windows = np.asarray(windows)
     descriptors = root_descriptors(windows if raw is None else raw)
-    return posture_offsets(windows[..., :N_POSE].mean(1), descriptors, styles, neutral, targets, mode, k)
+    means = windows[..., :N_POSE].mean(1)
+    styles = np.asarray(styles)
+    if actions is None:
+        return posture_offsets(means, descriptors, styles, neutral, targets, mode, k)
+    walks = np.isin(np.asarray(actions).astype(str), WALK_ACTIONS)
+    if not np.any(walks & (styles == neutral)):
+        return posture_offsets(means, descriptors, styles, neutral, targets, mode, k)
+    out = np.zeros((len(targets), means.shape[1]))
+    for s, style in enumerate(targets):
+        use = walks if np.any(walks & (styles == style)) else walks | (styles == style)
+        out[s] = posture_offsets(means[use], descriptors[use], styles[use], neutral, [style], mode, k)[0]
+    return out

@@ -45,6 +45,20 @@ def test_speed_pairing_compares_a_style_with_neutral_motion_at_the_same_speed() 
     np.testing.assert_allclose(plain[0], 0.03 + 0.1 * (0.7 - speeds.mean()))
 
 
+def test_offsets_on_walks_leave_other_actions_out() -> None:
+    """A neutral jump (pose 0.3) must not count: only the walks' offset (-0.05) is the style's; a style with no
+    walk falls back to all of its windows."""
+    windows = np.concatenate([_windows(4, 1.2, 0.0), _windows(2, 1.2, 0.3), _windows(3, 1.2, -0.05),
+                              _windows(2, 1.2, 0.1)])  # fmt: skip
+    styles = np.array(["neutral"] * 6 + ["tired"] * 3 + ["zombie"] * 2)
+    actions = np.array(["walk"] * 4 + ["other"] * 2 + ["walk", "turn", "walk"] + ["other"] * 2)
+    out = window_posture_offsets(windows, styles, "neutral", ["tired", "zombie"], "plain", actions=actions)
+    np.testing.assert_allclose(out[0], -0.05)
+    np.testing.assert_allclose(out[1], 0.1)  # zombie vs the neutral walks
+    mixed = window_posture_offsets(windows, styles, "neutral", ["tired"], "plain")
+    np.testing.assert_allclose(mixed[0], -0.05 - 0.1)  # all windows: the jumps pull the neutral mean to 0.1
+
+
 def test_offsets_name_what_is_missing() -> None:
     windows, styles = _windows(2, 1.0, 0.0), np.array(["neutral", "neutral"])
     with pytest.raises(ValueError, match="no windows of style 'old'"):

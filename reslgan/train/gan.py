@@ -233,7 +233,8 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     normalised = train.windows.cpu().numpy()
     raw = normalised * train.std + train.mean  # the root descriptors and the paces are in physical units
     prior = window_posture_offsets(normalised, train.styles, neutral, targets, trainer.gen_config.posture_prior,
-                                   int(gc["pairing_k"]), raw=raw)  # fmt: skip
+                                   int(gc["pairing_k"]), raw=raw,
+                                   actions=train.actions if gc["posture_from"] == "walks" else None)  # fmt: skip
     if trainer.gen.n_out != prior.shape[1]:  # G predicts the root too (keep_root off): no prior on the root
         prior = np.concatenate([prior, np.zeros((len(targets), trainer.gen.n_out - prior.shape[1]))], axis=1)
     trainer.set_posture_prior(prior)

@@ -287,6 +287,10 @@ properties:
             - random
           pairing_k:
             type: integer
+          posture_from:
+            enum:
+            - walks
+            - all
           ema_decay:
             type: number
             minimum: 0
