@@ -194,6 +194,10 @@ def _cmd_convert_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def _skeleton_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--skeleton", default="auto", help="auto (detect), a family name, or a joint-map YAML file")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="reslgan",
@@ -212,7 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "(T,66), positions (T,21,3) in metres, foot contacts (T,4) and the skeleton to an .npz file.")
     p.add_argument("file", help="BVH file")
     p.add_argument("-o", "--output", required=True, help="output .npz")
-    p.add_argument("--skeleton", default="auto", help="auto (detect), a family name, or a joint-map YAML file")
+    _skeleton_option(p)
     p.add_argument("--fps", type=float, default=60.0, help="output frame rate (default 60)")
     p.set_defaults(func=_cmd_features)
 
@@ -248,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "the three most likely classes with their probabilities, one line per file.")
     p.add_argument("files", nargs="+", metavar="FILE", help="BVH file(s), e.g. stylize outputs")
     p.add_argument("--classifier", required=True, help="a classifier file under results/eval/classifiers/")
-    p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
+    _skeleton_option(p)
     p.set_defaults(func=_cmd_judge)
 
     p = sub.add_parser("stylize", help="stylize neutral BVH files into target styles",
@@ -262,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.npz)")
     p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
     p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
-    p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
+    _skeleton_option(p)
     p.add_argument("--fps", type=float, default=None, help="output frame rate (default: the model's)")
     p.add_argument("--preview", help="write a side-by-side GIF (input | output); one input and one style only")
     p.add_argument("--pace", default="keep", metavar="keep|style|X",
@@ -297,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=ADD_STYLE_STEPS, help="adaptation steps (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0): the same seed gives the same file")
     p.add_argument("--lr", type=float, default=ADD_STYLE_LR, help="RMSprop learning rate (default %(default)s)")
-    p.add_argument("--skeleton", default="auto", help="auto, a family name, or a joint-map YAML file")
+    _skeleton_option(p)
     p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
                    "style's --pace style)")  # fmt: skip
     p.add_argument("--replace", action="store_true", help="relearn a style the model already knows")

@@ -22,8 +22,19 @@ from reslgan.features import HIPS, ROOT
 PACE_WORDS = ("keep", "style")
 PACE_RANGE = (0.25, 4.0)
 #: Actions whose pace is measured: the walks and turns (runs have their own pace, and few styled runs exist); the
-#: evaluation reports the same actions together (``evaluate.select.action_group``).
+#: evaluation reports the same actions together (``action_group``).
 WALK_ACTIONS = ("walk", "turn", "walk-left", "walk-right", "walk-back")
+RUN_ACTIONS = ("run", "dash")
+
+
+def action_group(action: str) -> str:
+    """``walk+turn`` for walks and turns, ``run`` for runs and dashes, else ``other``: the kinds of motion the
+    evaluation reports apart, and a style's posture is measured within."""
+    if action in WALK_ACTIONS:
+        return "walk+turn"
+    if action in RUN_ACTIONS:
+        return "run"
+    return "other"
 
 
 def style_paces(raw_windows: np.ndarray, styles: np.ndarray, actions: np.ndarray, neutral: str,

@@ -2,7 +2,7 @@
 
 A summary row is the mean of a metric over its rows (NaN-free), plus the classifier accuracies (SRA by
 the style judge and the pose-only judge, CRA by the action judge) and FMD. Groups: ``walk+turn`` and
-``run`` apart (``select.action_group``), and ``all``. Over several training seeds, ``seed_table`` gives
+``run`` apart (``pace.action_group``), and ``all``. Over several training seeds, ``seed_table`` gives
 each headline number's mean and a 95 % t-interval.
 """
 

@@ -19,7 +19,7 @@ from reslgan.baselines import GramStyle
 from reslgan.clips import Clip
 from reslgan.evaluate import metrics
 from reslgan.evaluate.judges import Judges
-from reslgan.evaluate.select import action_group
+from reslgan.pace import action_group
 
 CONTENT_COLUMNS = ("traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err")
 ROW_COLUMNS = (

@@ -43,8 +43,9 @@ from reslgan.evaluate.judges import train_judges
 from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_references
 from reslgan.evaluate.report import EvaluationSummary, MotionSample, csv_text, summary_markdown, write_report
 from reslgan.evaluate.report import verdict_method as report_method
-from reslgan.evaluate.select import action_group, data_counts, real_clips, select_inputs
+from reslgan.evaluate.select import data_counts, real_clips, select_inputs
 from reslgan.models import TrainedModel, TrainedRefine, load_refine, load_trained, resolve_device, torch_threads
+from reslgan.pace import action_group
 from reslgan.shards import SPLITS, load_index, load_stats, load_windows
 from reslgan.stylize import StylizedClip
 from reslgan.train import variant_names

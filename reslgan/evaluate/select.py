@@ -13,17 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from reslgan.clips import Clip, load_clips
-from reslgan.pace import WALK_ACTIONS  # the walks and turns, reported together apart from runs
 from reslgan.shards import SPLITS
-
-
-def action_group(action: str) -> str:
-    """``walk+turn`` for walks and turns, ``run`` for runs and dashes, else ``other``."""
-    if action in WALK_ACTIONS:
-        return "walk+turn"
-    if action in ("run", "dash"):
-        return "run"
-    return "other"
 
 
 @dataclass

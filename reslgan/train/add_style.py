@@ -46,7 +46,7 @@ from reslgan.batch import collect_inputs
 from reslgan.features import N_POSE
 from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
 from reslgan.models.record import Adaptation, ModelRecord, load_adaptation, load_model_file, save_model
-from reslgan.pace import WALK_ACTIONS, style_paces
+from reslgan.pace import action_group, style_paces
 from reslgan.posture import nearest_in_pool, posture_offsets, root_descriptors
 from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS
 from reslgan.windows import window_starts
@@ -337,9 +337,8 @@ def _same_kind(actions: np.ndarray, action: str) -> np.ndarray:
     """Which neutral windows show the clips' kind of motion (walks and turns, runs and dashes, else the same
     action; all when none does). Why: a style's posture is measured against neutral motion of the same kind, and a
     walk's offset from a neutral jump or a stretch is not a style."""
-    groups = (tuple(WALK_ACTIONS), ("run", "dash"))
-    wanted = next((g for g in groups if action in g), (action,))
-    keep = np.isin(actions, wanted)
+    group = action_group(action)
+    keep = np.array([(action_group(a) == group) if group != "other" else a == action for a in actions], bool)
     return keep if keep.any() else np.ones(len(actions), bool)
 
 
