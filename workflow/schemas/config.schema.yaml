@@ -289,8 +289,8 @@ properties:
             type: integer
           posture_from:
             enum:
-            - walks
             - all
+            - walks
           ema_decay:
             type: number
             minimum: 0
