@@ -256,3 +256,12 @@ def test_fewshot_target(tmp_path: Path) -> None:
     assert all(r["style"] == "zombie" for r in rows)
     assert all(float(r["add_style_cpu_s"]) > 0 for r in rows if r["method"].startswith("added_"))
     assert "# Few-shot styles" in (work / "results" / "fewshot" / "summary.md").read_text()
+
+    # the added model file is an ordinary one: the workflow's batch stylization takes it, in the new style
+    library = work / "library"
+    library.mkdir()
+    source = sorted((work / "data" / "raw" / "synthetic").glob("neutral_*.bvh"))[0]
+    shutil.copy(source, library / source.name)
+    overlay.write_text(f"stylize: {{inputs: [{library}], styles: [zombie], model: {models / 'added_2.npz'}}}\n")
+    _snakemake(work, "results/stylized", "--configfile", "config/ci.yaml", str(overlay))
+    assert (work / "results" / "stylized" / "zombie" / source.name).is_file()

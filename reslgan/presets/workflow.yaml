@@ -125,5 +125,6 @@ stylize:
   inputs: !spec {default: [], items: {type: string}}
   styles: !spec {default: null, type: ["null", array], items: {type: string}, minItems: 1}
   variant: full
+  model: !spec {default: null, type: ["null", string]}  # a model file to use instead (e.g. one `reslgan add-style` wrote); null: results/models/gan_<variant>.npz
   skeleton: auto
   fix_feet: true

@@ -35,6 +35,23 @@ REFINE_CFG = train_sections("refine")
 GAN_CFG = train_sections("generator", "discriminator", "gan", "inference")
 
 
+# The few-shot measurement of add-style (rules/fewshot.smk).
+FEWSHOT = config["fewshot"]
+FEWSHOT_STYLES = [str(s) for s in FEWSHOT["styles"]]
+FEWSHOT_CLIPS = [int(n) for n in FEWSHOT["clips"]]
+
+
+def without_style(cfg, section, style):
+    """A rule's training config with ``style`` left out of ``section``'s training."""
+    return {**cfg, section: {**cfg[section], "exclude_styles": [style]}}
+
+
+def fewshot_evaluate_cfg(style):
+    """The evaluation of one few-shot style: only that style, the added models beside the trained-in one."""
+    methods = ["reslgan", *(f"added_{n}" for n in FEWSHOT_CLIPS), "identity", "offset"]
+    return {**config["evaluate"], **FEWSHOT["evaluate"], "styles": [style], "methods": methods}
+
+
 wildcard_constraints:
     batch=r"\d+",
     seed=r"\d+",

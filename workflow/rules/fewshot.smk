@@ -2,16 +2,6 @@
 # R and G trained without that style, the style added back from N train-split clips of it, and the test split
 # evaluated beside the default model, which knew the style from the start.
 
-FEWSHOT = config["fewshot"]
-FEWSHOT_STYLES = [str(s) for s in FEWSHOT["styles"]]
-FEWSHOT_CLIPS = [int(n) for n in FEWSHOT["clips"]]
-
-
-def without_style(cfg, section, style):
-    """A rule's training config with ``style`` left out of ``section``'s training."""
-    return {**cfg, section: {**cfg[section], "exclude_styles": [style]}}
-
-
 wildcard_constraints:
     style="|".join(FEWSHOT_STYLES),
     clips=r"\d+",
@@ -66,12 +56,6 @@ rule add_style_fewshot:
         results_path("fewshot/{style}/benchmarks/add_style_{clips}.tsv")
     script:
         "../scripts/add_style_fewshot.py"
-
-
-def fewshot_evaluate_cfg(style):
-    """The evaluation of one few-shot style: only that style, the added models beside the trained-in one."""
-    methods = ["reslgan", *(f"added_{n}" for n in FEWSHOT_CLIPS), "identity", "offset"]
-    return {**config["evaluate"], **FEWSHOT["evaluate"], "styles": [style], "methods": methods}
 
 
 rule evaluate_fewshot:

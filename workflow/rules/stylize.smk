@@ -4,7 +4,7 @@
 rule stylize_library:
     """Stylize every BVH file of config stylize.inputs (files or folders) into every configured style."""
     input:
-        model=results_path(f"models/gan_{config['stylize']['variant']}.npz"),
+        model=config["stylize"]["model"] or results_path(f"models/gan_{config['stylize']['variant']}.npz"),
         inputs=config["stylize"]["inputs"],
     output:
         directory(results_path("stylized")),

@@ -514,6 +514,10 @@ properties:
         minItems: 1
       variant:
         enum: *id001
+      model:
+        type:
+        - 'null'
+        - string
       skeleton:
         type: string
       fix_feet:
