@@ -47,7 +47,7 @@ from reslgan.features import N_POSE
 from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
 from reslgan.models.record import Adaptation, ModelRecord, load_adaptation, load_model_file, save_model
 from reslgan.pace import action_group, style_paces
-from reslgan.posture import nearest_in_pool, posture_offsets, root_descriptors
+from reslgan.posture import nearest_in_pool, root_descriptors, window_posture_offsets
 from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS
 from reslgan.windows import window_starts
 
@@ -227,11 +227,10 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     raw_neutral = neutral * std + mean
     desc_n, desc_r = root_descriptors(raw_neutral), root_descriptors(style_clips.windows)
     k = int(gc.get("pairing_k", 16))
-    labels = np.array(["n"] * len(neutral) + ["s"] * len(real))
     mode = str(record.generator_config.get("posture_prior", "none"))
-    both = np.concatenate([neutral, real])
-    offset = posture_offsets(both[..., :N_POSE].mean(1), np.concatenate([desc_n, desc_r]), labels, "n", ["s"],
-                             "speed" if mode == "none" else mode, k)[0]  # the clips' offset, for the score  # fmt: skip
+    offset = window_posture_offsets(  # the clips' offset (also for the score when the model has no prior)
+        np.concatenate([neutral, real]), np.array(["n"] * len(neutral) + ["s"] * len(real)), "n", ["s"],
+        "speed" if mode == "none" else mode, k, raw=np.concatenate([raw_neutral, style_clips.windows]))[0]
     keep_root = bool(record.generator_config.get("keep_root", False))
     prior = np.zeros(N_POSE if keep_root else features.N_FEATURES, np.float32)
     if mode != "none":
@@ -239,8 +238,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     index = record.styles.index(name) if name in record.styles else len(record.styles)
     net = _NewStyle(record, gen, ref, adaptation, index, prior)
     candidates = nearest_in_pool(desc_n, desc_r, k)  # (Nn, k) clip windows paired with each neutral window
-    x_all, c_all, r_all = torch.from_numpy(neutral), torch.from_numpy(contacts_n), \
-        torch.from_numpy(real)  # fmt: skip
+    x_all, c_all, r_all = torch.from_numpy(neutral), torch.from_numpy(contacts_n), torch.from_numpy(real)
     # the content terms' weights are the model's; the feature match has weight 1 (it stands where adversarial was)
     weights = {**{k_: float(v) for k_, v in gc.get("weights", {}).items()}, "feature_match": 1.0}
     recon = losses.ReconstructionLoss(mean, std, record.fps)
