@@ -151,14 +151,21 @@ def load_model_file(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray
     return record, _group(arrays, "generator"), _group(arrays, "refine")
 
 
-def load_adaptation(path: str | Path) -> Adaptation:
-    """The ``Adaptation`` part of a model file; ValueError naming the file when it has none."""
+def load_adaptable(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray], dict[str, np.ndarray], Adaptation]:
+    """(record, generator weights, refine weights, ``Adaptation``) of a model file, read once; ValueError naming
+    the file when it holds no ``Adaptation`` (a file written before add-style, or a torch-era one)."""
     record, arrays = _read(Path(path))
     if arrays is None or not record.discriminator_config or "adapt/neutral" not in arrays:
         raise ValueError(f"{path}: this model file holds no discriminator and neutral windows (it was written "
                          "before add-style existed); retrain it with this reslgan to add styles to it")  # fmt: skip
-    return Adaptation(_group(arrays, "discriminator"), arrays["adapt/neutral"], arrays["adapt/contacts"],
-                      arrays["adapt/actions"])  # fmt: skip
+    adaptation = Adaptation(_group(arrays, "discriminator"), arrays["adapt/neutral"], arrays["adapt/contacts"],
+                            arrays["adapt/actions"])  # fmt: skip
+    return record, _group(arrays, "generator"), _group(arrays, "refine"), adaptation
+
+
+def load_adaptation(path: str | Path) -> Adaptation:
+    """The ``Adaptation`` part of a model file (``load_adaptable``)."""
+    return load_adaptable(path)[3]
 
 
 def _group(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:

@@ -45,13 +45,12 @@ from reslgan import features, losses, retarget
 from reslgan.batch import collect_inputs
 from reslgan.features import N_POSE
 from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
-from reslgan.models.record import Adaptation, ModelRecord, load_adaptation, load_model_file, save_model
+from reslgan.models.record import Adaptation, ModelRecord, load_adaptable, save_model
 from reslgan.pace import action_group, style_paces
 from reslgan.posture import nearest_in_pool, root_descriptors, window_posture_offsets
 from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS
 from reslgan.windows import window_starts
 
-DEFAULT_STEPS, DEFAULT_LR = ADD_STYLE_STEPS, ADD_STYLE_LR
 #: Windows of the new clips start every window / CLIP_HOPS frames (denser than the data stage: few clips).
 CLIP_HOPS = 4
 
@@ -181,8 +180,9 @@ def _posture_reached(out: torch.Tensor, x: torch.Tensor, offset: np.ndarray) -> 
 
 
 def add_style(
-    model_path: str | Path, name: str, clips: Sequence[str | Path], out_path: str | Path, *, steps: int = DEFAULT_STEPS,
-    seed: int = 0, lr: float = DEFAULT_LR, batch_size: int | None = None, skeleton: str | Path | dict = "auto",
+    model_path: str | Path, name: str, clips: Sequence[str | Path], out_path: str | Path, *,
+    steps: int = ADD_STYLE_STEPS, seed: int = 0, lr: float = ADD_STYLE_LR, batch_size: int | None = None,
+    skeleton: str | Path | dict = "auto",
     action: str = "walk", replace: bool = False, progress: bool = True, threads: int | None = None,
 ) -> AddStyleResult:  # fmt: skip
     """Write ``out_path``: the model of ``model_path`` with style ``name`` learnt from ``clips`` (module docstring).
@@ -198,8 +198,7 @@ def add_style(
     name = str(name).strip()
     if not name or "/" in name:
         raise ValueError(f"--name must be a non-empty style name without '/', got {name!r}")
-    record, gen, ref = load_model_file(model_path)
-    adaptation = load_adaptation(model_path)
+    record, gen, ref, adaptation = load_adaptable(model_path)
     if name == record.neutral:
         raise ValueError(f"{model_path}: {name!r} is the model's neutral (input) style; choose another name")
     if name in record.styles and not replace:
