@@ -9,10 +9,12 @@ give the same bone lengths and rotations.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from reslgan.motion import Motion, from_quaternions
-from reslgan.rotations import cross, matrix_to_quat, normalise, quat_multiply, quat_to_matrix, slerp, two_vector_frame
+from reslgan.rotations import matrix_to_quat, normalise, quat_multiply, quat_to_matrix, slerp, two_vector_frame
 from reslgan.skeleton import CANONICAL, Skeleton
 
 # Canonical joints that define the root (hips) frame: across = LeftUpLeg - RightUpLeg, up = Hips -> Spine.
@@ -105,33 +107,42 @@ def resample(
 
 
 def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Minimal rotation matrices (T, 3, 3) taking unit vectors a onto b; identity where either is zero.
+    """Minimal rotation matrices (..., 3, 3) taking unit vectors a onto b; identity where either is zero.
 
     Rodrigues for unit vectors: R = (a.b) I + [a x b]_x + (a x b)(a x b)^T / (1 + a.b); a half turn
     about an axis perpendicular to a when b = -a.
     """
-    v = cross(a, b)
-    c = np.einsum("ti,ti->t", a, b)
-    denom = 1.0 + c
-    ok = denom > 1e-9
-    k = np.where(ok, 1.0 / np.where(ok, denom, 1.0), 0.0)
-    r = k[:, None, None] * v[:, :, None] * v[:, None, :]
-    r[:, [0, 1, 2], [0, 1, 2]] += c[:, None]
-    r[:, 0, 1] -= v[:, 2]
-    r[:, 0, 2] += v[:, 1]
-    r[:, 1, 0] += v[:, 2]
-    r[:, 1, 2] -= v[:, 0]
-    r[:, 2, 0] -= v[:, 1]
-    r[:, 2, 1] += v[:, 0]
-    zero = (np.einsum("ti,ti->t", a, a) < 0.25) | (np.einsum("ti,ti->t", b, b) < 0.25)
-    anti = ~ok & ~zero
-    if np.any(anti):
-        aa = a[anti]
+    return _swing_matrix(_swing_quat(a, b))
+
+
+def _swing_quat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The swing of a onto b (each unit or exactly zero) as an unnormalised quaternion (a x b, 1 + a.b),
+    |q|^2 = 2 (1 + a.b): identity (0, 0, 0, 1) where either is zero (no test needed), a half turn about an axis
+    perpendicular to a where b = -a."""
+    q = np.empty((*np.broadcast_shapes(a.shape, b.shape)[:-1], 4))
+    q[..., :3] = a[..., _C1] * b[..., _C2] - a[..., _C2] * b[..., _C1]
+    q[..., 3] = 1.0 + (a * b) @ _ONES3
+    return _half_turns(a, q)
+
+
+def _half_turns(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``q`` with its opposite-vector swings (w below ``_ANTI``) set to a half turn about an axis perpendicular
+    to ``a``: any such axis is a minimal rotation, this one is picked the same way every time."""
+    anti = q[..., 3] < _ANTI
+    if anti.any():
+        aa = np.broadcast_to(a, q[..., :3].shape)[anti]
         helper = np.where(np.abs(aa[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        n = normalise(cross(aa, helper))[0]
-        r[anti] = 2.0 * n[:, :, None] * n[:, None, :] - np.eye(3)
-    r[zero] = np.eye(3)
-    return r
+        axis, ok = normalise(aa[:, _C1] * helper[:, _C2] - aa[:, _C2] * helper[:, _C1])
+        q[anti] = np.where(ok[:, None], np.concatenate([axis, np.zeros((len(axis), 1))], axis=1), [0.0, 0.0, 0.0, 1.0])
+    return q
+
+
+def _swing_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of quaternions (..., 4) of any nonzero length (few numpy calls)."""
+    s = 2.0 / ((q * q) @ _ONES4)
+    outer = (s[..., None, None] * q[..., :, None]) * q[..., None, :]  # 2 q q^T / |q|^2, (..., 4, 4)
+    flat = outer.reshape(*q.shape[:-1], 16)
+    return (flat @ _QUAT_TO_MATRIX + _EYE.reshape(9)).reshape(*q.shape[:-1], 3, 3)
 
 
 def _best_rotation(rest: np.ndarray, target: np.ndarray, prior: np.ndarray) -> np.ndarray:
@@ -157,6 +168,9 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     children (Spine1) gets the best-fit (Kabsch) rotation. Leaves get identity. FK of the result has
     exactly canonical bone lengths. Degenerate input (zero-length or antiparallel bones) gives
     identity-like fallbacks, never NaN. Returns quats (T, 21, 4) and root positions (T, 3).
+
+    Every bone direction is taken and normalised in one step before the tree is walked level by level
+    (6 levels, each a few numpy calls on all its joints and frames): one frame costs ~0.3 ms, not 3.
     """
     positions = np.asarray(positions, dtype=np.float64)
     if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3):
@@ -164,39 +178,49 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if not np.all(np.isfinite(positions)):
         raise ValueError("positions contain NaN or infinity")
     t = positions.shape[0]
-    offsets = CANONICAL.offsets
-    global_m = np.empty((t, len(CANONICAL), 3, 3))
-    local_m = np.empty((t, len(CANONICAL), 3, 3))
 
     # Root: the hips frame from the target versus the same frame in the rest pose.
     across_t = positions[:, _LEFT_UP_LEG] - positions[:, _RIGHT_UP_LEG]
     up_t = positions[:, _SPINE] - positions[:, 0]
     frame_t, ok = two_vector_frame(across_t, up_t)
-    frame_r, _ = two_vector_frame((offsets[_LEFT_UP_LEG] - offsets[_RIGHT_UP_LEG])[None], offsets[_SPINE][None])
-    root = frame_t @ frame_r[0].T
+    root = frame_t @ _REST_HIPS_FRAME_T
     if not np.all(ok):  # degenerate hips: best fit of all root children, else identity
         kids = CANONICAL.children(0)
-        rest_dirs = normalise(offsets[kids])[0]
+        rest_dirs = normalise(CANONICAL.offsets[kids])[0]
         dirs = normalise(positions[:, kids] - positions[:, :1])[0]
         root[~ok] = _best_rotation(rest_dirs, dirs[~ok], np.broadcast_to(np.eye(3), (t, 3, 3))[~ok])
-    global_m[:, 0] = local_m[:, 0] = root
 
-    # Then the tree level by level (all joints of one depth at once: ~7 vectorised steps instead of 20).
-    for leaves, single, child, multi in _IK_LEVELS:
-        if leaves:
-            global_m[:, leaves] = global_m[:, CANONICAL.parents[leaves]]
-        if single:
-            parent_m = global_m[:, CANONICAL.parents[single]]  # (T, J, 3, 3)
-            current = parent_m @ _REST_DIRS[child][:, :, None]
-            target = normalise(positions[:, child] - positions[:, single])[0]
-            swing = _swing(current[..., 0].reshape(-1, 3), target.reshape(-1, 3)).reshape(t, len(single), 3, 3)
-            global_m[:, single] = swing @ parent_m
-        for k in multi:
-            kids = CANONICAL.children(k)
+    # The tree level by level, each level's joints contiguous (singles, then several-children, then leaves):
+    # a single-child joint's local rotation is the swing of its child's rest direction onto the target bone
+    # seen from its parent (G_p^T d), the same rotation as swinging in the world frame, found as a quaternion
+    # from one product with a constant map per joint. Every bone of those is taken and normalised at once.
+    bones = normalise(positions[:, _SWING_CHILD] - positions[:, _SWING_JOINT])[0]
+    local: list[np.ndarray | None] = [None]  # the root's and Kabsch joints' come from one matrix_to_quat at the end
+    solved = [root]
+    world = root[:, None]  # the previous level's world rotations, (T, J, 3, 3)
+    for step in _IK_STEPS:
+        parent_m = np.take(world, step.parent_rows, axis=1)
+        world = np.empty_like(parent_m)
+        n = step.n_single
+        if n:
+            seen = bones[:, step.bones, None, :] @ parent_m[:, :n]  # (G_p^T d)^T, (T, J, 1, 3)
+            q = (seen @ step.swing_map)[..., 0, :]  # (a x b, a.b)
+            q[..., 3] += 1.0
+            q = _half_turns(step.rest, q)
+            world[:, :n] = parent_m[:, :n] @ _swing_matrix(q)
+            local.append(q / np.sqrt((q * q) @ _ONES4)[..., None])
+        for row, (k, kids) in enumerate(step.multi, start=n):
             dirs = normalise(positions[:, kids] - positions[:, k : k + 1])[0]
-            global_m[:, k] = _best_rotation(_REST_DIRS[kids], dirs, global_m[:, CANONICAL.parents[k]])
-    local_m[:, 1:] = np.swapaxes(global_m[:, CANONICAL.parents[1:]], -1, -2) @ global_m[:, 1:]
-    return matrix_to_quat(local_m), positions[:, 0].copy()
+            world[:, row] = _best_rotation(_REST_DIRS[kids], dirs, parent_m[:, row])
+            solved.append(np.swapaxes(parent_m[:, row], -1, -2) @ world[:, row])
+            local.append(None)
+        leaves = n + len(step.multi)
+        if leaves < len(step.joints):
+            world[:, leaves:] = parent_m[:, leaves:]
+            local.append(np.broadcast_to(_IDENTITY_QUAT, (t, len(step.joints) - leaves, 4)))
+    quats = iter(matrix_to_quat(np.stack(solved, axis=1)).transpose(1, 0, 2)[:, :, None])
+    local = [next(quats) if q is None else q for q in local]
+    return np.concatenate(local, axis=1)[:, _FROM_LEVEL_ORDER], positions[:, 0].copy()
 
 
 def refit_chain(quats: np.ndarray, root: np.ndarray, positions: np.ndarray, joints: list[int]) -> np.ndarray:
@@ -222,24 +246,75 @@ def refit_chain(quats: np.ndarray, root: np.ndarray, positions: np.ndarray, join
     return quats
 
 
-def _ik_levels() -> list[tuple[list[int], list[int], list[int], list[int]]]:
-    """Per tree depth below the root: (leaves, single-child joints, their children, several-children joints)."""
+@dataclass(frozen=True)
+class _IKStep:
+    """One tree depth of the IK: its joints in level order (single-child, several-children, leaves), each
+    one's parent's row in the previous level, and for the single-child joints their children's rest
+    directions (J, 3), rows in ``_SWING_CHILD`` and swing maps (J, 3, 4): b -> (a x b, a.b) for rest a."""
+
+    joints: list[int]
+    parent_rows: np.ndarray
+    n_single: int
+    rest: np.ndarray
+    bones: slice
+    swing_map: np.ndarray
+    multi: list[tuple[int, list[int]]]
+
+
+def _ik_steps() -> tuple[list[_IKStep], np.ndarray, np.ndarray, np.ndarray]:
+    """The IK's levels, the (joint, child) pairs of its swings in level order, and the permutation from
+    level order back to canonical order."""
     depth = np.zeros(len(CANONICAL), dtype=np.int64)
     for k in range(1, len(CANONICAL)):
         depth[k] = depth[CANONICAL.parents[k]] + 1
-    levels = []
+    steps, swing_joint, swing_child, previous, order = [], [], [], [0], [0]
     for d in range(1, int(depth.max()) + 1):
-        joints = [k for k in range(len(CANONICAL)) if depth[k] == d]
-        kids = {k: CANONICAL.children(k) for k in joints}
-        single = [k for k in joints if len(kids[k]) == 1]
-        levels.append(([k for k in joints if not kids[k]], single, [kids[k][0] for k in single],
-                       [k for k in joints if len(kids[k]) > 1]))  # fmt: skip
-    return levels
+        at = [k for k in range(len(CANONICAL)) if depth[k] == d]
+        kids = {k: CANONICAL.children(k) for k in at}
+        single = [k for k in at if len(kids[k]) == 1]
+        multi = [k for k in at if len(kids[k]) > 1]
+        joints = single + multi + [k for k in at if not kids[k]]
+        rest = _REST_DIRS[[kids[k][0] for k in single]].reshape(-1, 3)
+        swing_map = np.zeros((len(single), 3, 4))
+        for j, a in enumerate(rest):  # a x b = [a]_x b, so the row vector b maps by [a]_x^T
+            swing_map[j, :, :3] = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]]).T
+            swing_map[j, :, 3] = a
+        steps.append(_IKStep(joints, np.array([previous.index(CANONICAL.parents[k]) for k in joints]), len(single),
+                             rest, slice(len(swing_joint), len(swing_joint) + len(single)), swing_map,
+                             [(k, kids[k]) for k in multi]))  # fmt: skip
+        swing_joint += single
+        swing_child += [kids[k][0] for k in single]
+        previous = joints
+        order += joints
+    return steps, np.array(swing_joint), np.array(swing_child), np.argsort(order)
 
 
-_IK_LEVELS = _ik_levels()
 #: Unit rest direction of each joint's bone (from its parent), canonical order; row 0 unused.
 _REST_DIRS = CANONICAL.offsets / np.maximum(np.linalg.norm(CANONICAL.offsets, axis=-1, keepdims=True), 1e-12)
+_IK_STEPS, _SWING_JOINT, _SWING_CHILD, _FROM_LEVEL_ORDER = _ik_steps()
+_REST_HIPS_FRAME_T = two_vector_frame((CANONICAL.offsets[_LEFT_UP_LEG] - CANONICAL.offsets[_RIGHT_UP_LEG])[None],
+                                      CANONICAL.offsets[_SPINE][None])[0][0].T  # fmt: skip
+
+
+def _quat_to_matrix_map() -> np.ndarray:
+    """(16, 9) map of 2 q q^T / |q|^2 (row-major 4x4, q = x, y, z, w) to R - I (row-major 3x3)."""
+    terms = {(0, 0): "-yy -zz", (0, 1): "+xy -zw", (0, 2): "+xz +yw", (1, 0): "+xy +zw", (1, 1): "-xx -zz",
+             (1, 2): "+yz -xw", (2, 0): "+xz -yw", (2, 1): "+yz +xw", (2, 2): "-xx -yy"}  # fmt: skip
+    out = np.zeros((16, 9))
+    for (r, c), products in terms.items():
+        for p in products.split():
+            out["xyzw".index(p[1]) * 4 + "xyzw".index(p[2]), 3 * r + c] += 1.0 if p[0] == "+" else -1.0
+    return out
+
+
+_QUAT_TO_MATRIX = _quat_to_matrix_map()
+#: The index pairs of a cross product.
+_C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])
+_EYE = np.eye(3)
+_ONES3, _ONES4 = np.ones(3), np.ones(4)
+_IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
+#: 1 + a.b below this: a and b are (nearly) opposite, the swing is a half turn about a perpendicular axis.
+_ANTI = 1e-9
 
 
 def positions_to_motion(positions: np.ndarray, fps: float, source: str = "") -> Motion:

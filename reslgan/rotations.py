@@ -82,31 +82,41 @@ def quat_to_matrix(quats: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(mats: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices -> (..., 4) quaternions with w >= 0 (Shepperd's method)."""
+    """(..., 3, 3) rotation matrices -> (..., 4) quaternions with w >= 0 (Shepperd's method).
+
+    The four candidate quaternions (each scaled by 4|q_k|) are the rows of one symmetric 4x4 matrix that
+    is linear in the matrix entries, so all of them are one product; per matrix the row with the largest
+    diagonal entry (4 q_k^2: the stable one to divide by) is kept and normalised. No per-branch masks:
+    a stream converts one frame's joints per tick.
+    """
     m = np.asarray(mats, dtype=np.float64)
     shape = m.shape[:-2]
-    m = m.reshape(-1, 3, 3)
-    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
-    # Pick, per matrix, the largest of 4w^2, 4x^2, 4y^2, 4z^2 to divide by (numerically stable).
-    cand = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22, 1 + m00 + m11 + m22], axis=-1)
-    best = np.argmax(cand, axis=-1)
-    q = np.empty((len(m), 4))
-    for k in range(4):
-        sel = best == k
-        if not np.any(sel):
-            continue
-        a = m[sel]
-        r = np.sqrt(np.maximum(cand[sel, k], 1e-300))  # 2|q_k|; the others come out as 2 q_i (normalised below)
-        d = {
-            0: (r, (a[:, 0, 1] + a[:, 1, 0]) / r, (a[:, 0, 2] + a[:, 2, 0]) / r, (a[:, 2, 1] - a[:, 1, 2]) / r),
-            1: ((a[:, 0, 1] + a[:, 1, 0]) / r, r, (a[:, 1, 2] + a[:, 2, 1]) / r, (a[:, 0, 2] - a[:, 2, 0]) / r),
-            2: ((a[:, 0, 2] + a[:, 2, 0]) / r, (a[:, 1, 2] + a[:, 2, 1]) / r, r, (a[:, 1, 0] - a[:, 0, 1]) / r),
-            3: ((a[:, 2, 1] - a[:, 1, 2]) / r, (a[:, 0, 2] - a[:, 2, 0]) / r, (a[:, 1, 0] - a[:, 0, 1]) / r, r),
-        }[k]
-        q[sel] = np.stack(d, axis=-1)
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    k = (m.reshape(-1, 9) @ _SHEPPERD + _SHEPPERD_ONE).reshape(-1, 4, 4)
+    best = np.argmax(k.reshape(-1, 16)[:, ::5], axis=-1)  # the diagonal: 4x^2, 4y^2, 4z^2, 4w^2 (times 4)
+    q = k[np.arange(len(k)), best]
+    q /= np.sqrt(np.add.reduce(q * q, axis=-1))[:, None]
     q = np.where(q[:, 3:] < 0, -q, q)
     return q.reshape(*shape, 4)
+
+
+def _shepperd() -> tuple[np.ndarray, np.ndarray]:
+    """The (9, 16) map and constant of ``matrix_to_quat``'s 4x4 matrix (rows: candidates for x, y, z, w)."""
+    rows = [  # (signed entries m_ab of each element; the diagonal also has +1)
+        [[(1, 0, 0), (-1, 1, 1), (-1, 2, 2)], [(1, 0, 1), (1, 1, 0)], [(1, 0, 2), (1, 2, 0)], [(1, 2, 1), (-1, 1, 2)]],
+        [[(1, 0, 1), (1, 1, 0)], [(-1, 0, 0), (1, 1, 1), (-1, 2, 2)], [(1, 1, 2), (1, 2, 1)], [(1, 0, 2), (-1, 2, 0)]],
+        [[(1, 0, 2), (1, 2, 0)], [(1, 1, 2), (1, 2, 1)], [(-1, 0, 0), (-1, 1, 1), (1, 2, 2)], [(1, 1, 0), (-1, 0, 1)]],
+        [[(1, 2, 1), (-1, 1, 2)], [(1, 0, 2), (-1, 2, 0)], [(1, 1, 0), (-1, 0, 1)], [(1, 0, 0), (1, 1, 1), (1, 2, 2)]],
+    ]
+    lin, one = np.zeros((9, 16)), np.zeros(16)
+    for r, row in enumerate(rows):
+        for c, terms in enumerate(row):
+            for sign, a, b in terms:
+                lin[3 * a + b, 4 * r + c] += sign
+        one[5 * r] = 1.0
+    return lin, one
+
+
+_SHEPPERD, _SHEPPERD_ONE = _shepperd()
 
 
 def euler_to_quat(angles: np.ndarray, order: str, degrees: bool = True) -> np.ndarray:
@@ -195,30 +205,28 @@ def two_vector_frame(primary: np.ndarray, secondary: np.ndarray, axes: str = "XY
     first, second = (_AXIS_INDEX[a] for a in axes.upper())
     third = 3 - first - second
     a, ok_a = normalise(primary)
-    b, ok_b = normalise(secondary - np.sum(secondary * a, axis=-1, keepdims=True) * a)
-    c = cross(a, b) if (second - first) % 3 == 1 else cross(b, a)
-    columns: list[np.ndarray] = [np.empty(0)] * 3
-    columns[first], columns[second], columns[third] = a, b, c
+    b, ok_b = normalise(secondary - np.add.reduce(secondary * a, axis=-1)[..., None] * a)
+    frame = np.empty((*a.shape, 3))
+    frame[..., first], frame[..., second] = a, b
+    frame[..., third] = cross(a, b) if (second - first) % 3 == 1 else cross(b, a)
     ok = ok_a & ok_b
-    frame = np.stack(columns, axis=-1)
-    frame[~ok] = np.eye(3)
+    if not ok.all():
+        frame[~ok] = np.eye(3)
     return frame, ok
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product over the last axis (np.cross is several times slower on small arrays, same result)."""
-    return np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        axis=-1,
-    )
+    return a[..., _CROSS_1] * b[..., _CROSS_2] - a[..., _CROSS_2] * b[..., _CROSS_1]
+
+
+_CROSS_1, _CROSS_2 = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def normalise(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors and a mask of the ones that were long enough to normalise (the others become 0)."""
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    ok = norm[..., 0] > _EPS
-    return np.where(ok[..., None], v / np.where(ok[..., None], norm, 1.0), 0.0), ok
+    norm = np.sqrt(np.add.reduce(v * v, axis=-1))
+    ok = norm > _EPS
+    if ok.all():
+        return v / norm[..., None], ok
+    return np.where(ok[..., None], v / np.where(ok, norm, 1.0)[..., None], 0.0), ok
