@@ -17,18 +17,26 @@ from reslgan.features import HIPS_HORIZONTAL
 State = list[tuple[np.ndarray, np.ndarray]]
 
 
-def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 0.5 * np.tanh(0.5 * x) + 0.5  # no overflow warnings for large |x|
-
-
 class LSTM:
-    """One torch ``nn.LSTM`` layer (gates i, f, g, o; ``b_ih + b_hh`` folded into one bias)."""
+    """One torch ``nn.LSTM`` layer (gates i, f, g, o; ``b_ih + b_hh`` folded into one bias).
+
+    sigmoid(z) = (tanh(z / 2) + 1) / 2, so the i, f, o columns of the weights and bias are stored halved
+    (exact: a power of two) and one ``tanh`` over all four gates serves both nonlinearities: a stream runs
+    this once per frame and layer, where the count of numpy calls is the cost.
+    """
 
     def __init__(self, w: dict, prefix: str, layer: int = 0) -> None:
-        self.w_ih = np.ascontiguousarray(w[f"{prefix}weight_ih_l{layer}"].T, dtype=np.float32)
-        self.w_hh = np.ascontiguousarray(w[f"{prefix}weight_hh_l{layer}"].T, dtype=np.float32)
-        self.b = (w[f"{prefix}bias_ih_l{layer}"] + w[f"{prefix}bias_hh_l{layer}"]).astype(np.float32)
-        self.hidden = self.w_hh.shape[0]
+        w_ih = np.asarray(w[f"{prefix}weight_ih_l{layer}"], dtype=np.float32).T
+        w_hh = np.asarray(w[f"{prefix}weight_hh_l{layer}"], dtype=np.float32).T
+        b = (w[f"{prefix}bias_ih_l{layer}"] + w[f"{prefix}bias_hh_l{layer}"]).astype(np.float32)
+        self.hidden = hd = w_hh.shape[0]
+        scale = np.full(4 * hd, 0.5, np.float32)
+        scale[2 * hd : 3 * hd] = 1.0  # the cell gate g keeps tanh(z)
+        self.w_ih = np.ascontiguousarray(w_ih * scale)
+        self.w_hh = np.ascontiguousarray(w_hh * scale)
+        self.b = b * scale
+        self.offset = (1.0 - scale).astype(np.float32)  # 0.5 on i, f, o; 0 on g
+        self.scale = scale
 
     def zero_state(self, batch: int) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((batch, self.hidden), np.float32), np.zeros((batch, self.hidden), np.float32)
@@ -42,16 +50,17 @@ class LSTM:
         out = np.empty((b, t, self.hidden), np.float32)
         hd = self.hidden
         for k in range(t):
-            z = gates[:, k] + h @ self.w_hh
-            s = _sigmoid(z)
-            c = s[:, hd : 2 * hd] * c + s[:, :hd] * np.tanh(z[:, 2 * hd : 3 * hd])
-            h = s[:, 3 * hd :] * np.tanh(c)
+            a = np.tanh(gates[:, k] + h @ self.w_hh)
+            a *= self.scale  # i, f, o: sigmoid = 0.5 tanh + 0.5; g: tanh
+            a += self.offset
+            c = a[:, hd : 2 * hd] * c + a[:, :hd] * a[:, 2 * hd : 3 * hd]
+            h = a[:, 3 * hd :] * np.tanh(c)
             out[:, k] = h
         return out, (h, c)
 
 
 def _leaky(x: np.ndarray) -> np.ndarray:
-    return np.where(x > 0, x, np.float32(0.2) * x)
+    return np.maximum(x, np.float32(0.2) * x)  # = where(x > 0, x, 0.2 x) for a slope below 1
 
 
 class Linear:
