@@ -101,7 +101,9 @@ def raw_facing(positions: np.ndarray) -> np.ndarray:
     hips = p[..., _LEFT_UP_LEG, :] - p[..., _RIGHT_UP_LEG, :]
     across = 0.5 * (hips + (p[..., _LEFT_ARM, :] - p[..., _RIGHT_ARM, :]))
     # across x up = (-a_z, 0, a_x): already on the floor.
-    facing = np.stack([-across[..., 2], np.zeros(across.shape[:-1]), across[..., 0]], axis=-1)
+    facing = np.zeros(across.shape)
+    facing[..., 0] = -across[..., 2]
+    facing[..., 2] = across[..., 0]
     return _unit_rows(facing.reshape(-1, 3), "raw facing").reshape(facing.shape)
 
 
@@ -127,11 +129,11 @@ def facing_directions(positions: np.ndarray, fps: float,
 
 
 def _unit_rows(v: np.ndarray, what: str) -> np.ndarray:
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    bad = np.flatnonzero(norm[:, 0] < 1e-9)
-    if bad.size:
+    norm = np.sqrt(np.add.reduce(v * v, axis=-1))
+    if norm.min() < 1e-9:
+        bad = np.flatnonzero(norm < 1e-9)
         raise ValueError(f"{what} direction undefined at frame {int(bad[0])} ({bad.size} frames)")
-    return v / norm
+    return v / norm[:, None]
 
 
 def headings(positions: np.ndarray, fps: float, facing_sigma_s: float = FACING_SIGMA_S) -> np.ndarray:
@@ -160,8 +162,11 @@ def root_velocity(hips: np.ndarray, hips_next: np.ndarray, heading: np.ndarray, 
                   fps: float) -> np.ndarray:
     """``[turn, forward, sideways]`` (..., 3) from Hips (..., 3) of a frame and the next, and their headings."""
     step = rotate_y((np.asarray(hips_next) - np.asarray(hips)) * np.array([1.0, 0.0, 1.0]), -np.asarray(heading))
-    turn = wrap_angle(np.asarray(heading_next) - np.asarray(heading))
-    return np.stack([turn, step[..., 2], step[..., 0]], axis=-1) * fps
+    out = np.empty(step.shape)
+    out[..., 0] = wrap_angle(np.asarray(heading_next) - np.asarray(heading))
+    out[..., 1], out[..., 2] = step[..., 2], step[..., 0]
+    out *= fps
+    return out
 
 
 def encode(positions: np.ndarray, fps: float, facing_sigma_s: float = FACING_SIGMA_S) -> np.ndarray:
@@ -188,8 +193,9 @@ def root_step(features: np.ndarray, heading: np.ndarray, fps: float) -> np.ndarr
     """World root displacement ``[dx, dz]`` (..., 2) over one frame step of feature frames (..., 66) at
     ``heading`` (...): the local forward/sideways velocity turned to the world, over ``fps``."""
     f = np.asarray(features, dtype=np.float64)
-    local = np.stack([f[..., SIDEWAYS], np.zeros(f.shape[:-1]), f[..., FORWARD]], axis=-1)
-    return rotate_y(local, np.asarray(heading))[..., [0, 2]] / fps
+    local = np.zeros((*f.shape[:-1], 3))
+    local[..., 0], local[..., 2] = f[..., SIDEWAYS], f[..., FORWARD]
+    return rotate_y(local, np.asarray(heading))[..., ::2] / fps
 
 
 def root_trajectory(features: np.ndarray, fps: float, start: np.ndarray | None = None) -> np.ndarray:

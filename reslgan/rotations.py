@@ -189,11 +189,12 @@ def rotate_about(vectors: np.ndarray, angle: np.ndarray, axis: str) -> np.ndarra
     i, j = (k + 1) % 3, (k + 2) % 3
     c, s = np.cos(angle), np.sin(angle)
     v = np.asarray(vectors, dtype=np.float64)
-    out: list[np.ndarray] = [np.empty(0)] * 3
-    out[i] = c * v[..., i] - s * v[..., j]
-    out[j] = s * v[..., i] + c * v[..., j]
-    out[k] = np.broadcast_to(v[..., k], out[i].shape)
-    return np.stack(out, axis=-1)
+    out = np.empty((*np.broadcast_shapes(v.shape[:-1], np.shape(c)), 3))
+    vi, vj = v[..., i], v[..., j]
+    out[..., i] = c * vi - s * vj
+    out[..., j] = s * vi + c * vj
+    out[..., k] = v[..., k]
+    return out
 
 
 def two_vector_frame(primary: np.ndarray, secondary: np.ndarray, axes: str = "XY") -> tuple[np.ndarray, np.ndarray]:

@@ -123,8 +123,12 @@ class CrowdStreamer:
         """Smoothed headings (N,) of frame t when frames [0, n) are known (nearest padding past either end)."""
         if t in self._headings:
             return self._headings[t]
-        idx = np.clip(np.arange(t - self.facing_radius, t + self.facing_radius + 1), 0, n - 1)
-        f = np.tensordot(self.facing_taps, self._facing.a[idx], axes=1)
+        lo, hi = t - self.facing_radius, t + self.facing_radius + 1
+        if lo >= 0 and hi <= n:  # the common case: a slice, no index array
+            f = self.facing_taps @ self._facing.a[lo:hi].reshape(hi - lo, -1)
+        else:
+            f = self.facing_taps @ self._facing.a[np.clip(np.arange(lo, hi), 0, n - 1)].reshape(hi - lo, -1)
+        f = f.reshape(self.n_chars, 3)
         heading = np.arctan2(f[:, 0], f[:, 2])  # the direction's angle: normalising it first changes nothing
         if t + self.facing_radius + 1 <= n or self._ended:
             self._headings[t] = heading
@@ -188,7 +192,7 @@ class CrowdStreamer:
                 self._window(n - self.window, n, True)
             self._refined = n
 
-    def _changes(self, idx: np.ndarray) -> np.ndarray:
+    def _changes(self, idx: np.ndarray | slice) -> np.ndarray:
         if self.mode == "none":
             return self._m.a[idx] - self._x.a[idx]
         return self._acc.a[idx] / self._norm.a[idx]
@@ -202,8 +206,13 @@ class CrowdStreamer:
         if not ready:
             return [[] for _ in range(self.n_chars)]
         t = np.arange(ready.start, ready.stop)
-        window = np.clip(t[:, None] + np.arange(-self.lp_radius, self.lp_radius + 1), 0, self._refined - 1)
-        change = np.einsum("k,rkcf->rcf", self.lp_taps, self._changes(window)).astype(np.float32)
+        r = self.lp_radius
+        if len(t) == 1 and t[0] >= r:  # a stream's usual tick: one frame, its window a slice
+            change = (self.lp_taps @ self._changes(slice(t[0] - r, t[0] + r + 1)).reshape(2 * r + 1, -1))[None]
+        else:
+            window = np.clip(t[:, None] + np.arange(-r, r + 1), 0, self._refined - 1)
+            change = np.einsum("k,rkcf->rcf", self.lp_taps, self._changes(window))
+        change = change.reshape(len(t), self.n_chars, feat.N_FEATURES).astype(np.float32)
         out = output.apply_change(self._x.a[t], change, self.strength)
         y = output.denormalise(out, self._features.a[t], self.model.mean, self.model.std, self.model.keep_root)
         assert self._start is not None

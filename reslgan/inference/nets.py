@@ -46,7 +46,7 @@ class LSTM:
         """(B, T, I) -> outputs (B, T, H) and the state after the last frame."""
         b, t, _ = x.shape
         h, c = state if state is not None else self.zero_state(b)
-        gates = x @ self.w_ih + self.b  # every frame's input projection in one product
+        gates = (x.reshape(b * t, -1) @ self.w_ih + self.b).reshape(b, t, -1)  # every frame's input at once
         out = np.empty((b, t, self.hidden), np.float32)
         hd = self.hidden
         for k in range(t):
@@ -69,7 +69,7 @@ class Linear:
         self.b = np.asarray(w[f"{prefix}bias"], dtype=np.float32)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return x @ self.w + self.b
+        return (x.reshape(-1, x.shape[-1]) @ self.w + self.b).reshape(*x.shape[:-1], -1)  # 2-D: the fast product
 
 
 class Generator:
