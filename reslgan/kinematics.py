@@ -9,6 +9,7 @@ give the same bone lengths and rotations.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,23 +39,34 @@ def forward_kinematics(
             f"need quats (T, {len(skeleton)}, 4) and translations (T, {len(skeleton)}, 3), "
             f"got {quats.shape} and {translations.shape}"
         )
-    quats = quats / np.linalg.norm(quats, axis=-1, keepdims=True)
+    quats = quats / np.sqrt(np.add.reduce(quats * quats, axis=-1))[..., None]
     global_q = np.empty_like(quats)
     positions = np.empty_like(translations)
-    parents = skeleton.parents
-    for k in range(j):
-        p = parents[k]
-        if p < 0:
-            global_q[:, k] = quats[:, k]
-            positions[:, k] = translations[:, k]
-        else:
-            global_q[:, k] = quat_multiply(global_q[:, p], quats[:, k])
+    roots = skeleton.parents < 0
+    global_q[:, roots] = quats[:, roots]
+    positions[:, roots] = translations[:, roots]
+    # Level by level (every joint of one depth in one call): a 31- to 101-joint source skeleton has ~10 levels.
+    levels = _levels(tuple(int(p) for p in skeleton.parents))
+    for joints, parents in levels:
+        global_q[:, joints] = quat_multiply(global_q[:, parents], quats[:, joints])
     # Positions need each parent's global matrix; convert all at once, then accumulate down the tree.
     mats = quat_to_matrix(global_q)
-    for k in range(1, j):
-        p = parents[k]
-        positions[:, k] = positions[:, p] + np.einsum("tab,tb->ta", mats[:, p], translations[:, k])
+    for joints, parents in levels:
+        positions[:, joints] = positions[:, parents] + (mats[:, parents] @ translations[:, joints, :, None])[..., 0]
     return positions, global_q
+
+
+@functools.lru_cache(maxsize=64)
+def _levels(parents: tuple[int, ...]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(joints, their parents) per tree depth below the roots, for FK level by level."""
+    depth = [0] * len(parents)
+    for k, p in enumerate(parents):  # BVH order: a parent comes before its children
+        depth[k] = depth[p] + 1 if p >= 0 else 0
+    out = []
+    for d in range(1, max(depth, default=0) + 1):
+        joints = np.array([k for k in range(len(parents)) if depth[k] == d], dtype=np.int64)
+        out.append((joints, np.array([parents[k] for k in joints], dtype=np.int64)))
+    return out
 
 
 def motion_positions(motion: Motion) -> np.ndarray:

@@ -59,22 +59,46 @@ class StreamFrame:
 
 
 class _Frames:
-    """A growing (T, ...) array (amortised appends)."""
+    """The recent frames of a growing (T, ...) array, indexed by absolute frame number (ints, slices or index
+    arrays): ``forget(before)`` drops what no stage reads again, so a stream that runs for hours keeps a few
+    hundred frames, and rows never written read as zeros (the refine accumulators rely on it)."""
 
-    def __init__(self, shape: tuple[int, ...], dtype: type) -> None:
-        self.a = np.zeros((64, *shape), dtype)
-        self.n = 0
+    def __init__(self, shape: tuple[int, ...], dtype: type, capacity: int = 256) -> None:
+        self.a = np.zeros((capacity, *shape), dtype)
+        self.start = 0  # absolute frame of a[0]
+        self.n = 0  # frames [0, n) exist; those before start are forgotten
 
     def grow(self, n: int) -> None:
-        if n > len(self.a):
-            bigger = np.zeros((max(n, 2 * len(self.a)), *self.a.shape[1:]), self.a.dtype)
+        if n - self.start > len(self.a):
+            bigger = np.zeros((max(n - self.start, 2 * len(self.a)), *self.a.shape[1:]), self.a.dtype)
             bigger[: len(self.a)] = self.a
             self.a = bigger
         self.n = max(self.n, n)
 
     def append(self, row: np.ndarray) -> None:
         self.grow(self.n + 1)
-        self.a[self.n - 1] = row
+        self.a[self.n - 1 - self.start] = row
+
+    def forget(self, before: int) -> None:
+        """Drop frames before ``before`` once that frees half the buffer (one short copy every ~100 frames)."""
+        drop = before - self.start
+        if drop < len(self.a) // 2:
+            return
+        keep = max(0, self.n - before)  # (an accumulator may not have reached ``before`` yet)
+        self.a[:keep] = self.a[drop : drop + keep].copy()
+        self.a[keep:] = 0
+        self.start, self.n = before, max(self.n, before)
+
+    def _rel(self, idx: int | slice | np.ndarray) -> int | slice | np.ndarray:
+        if isinstance(idx, slice):
+            return slice(idx.start - self.start, idx.stop - self.start)
+        return idx - self.start
+
+    def __getitem__(self, idx: int | slice | np.ndarray) -> np.ndarray:
+        return self.a[self._rel(idx)]
+
+    def add(self, idx: slice, values: np.ndarray) -> None:
+        self.a[self._rel(idx)] += values
 
 
 class CrowdStreamer:
@@ -125,9 +149,9 @@ class CrowdStreamer:
             return self._headings[t]
         lo, hi = t - self.facing_radius, t + self.facing_radius + 1
         if lo >= 0 and hi <= n:  # the common case: a slice, no index array
-            f = self.facing_taps @ self._facing.a[lo:hi].reshape(hi - lo, -1)
+            f = self.facing_taps @ self._facing[lo:hi].reshape(hi - lo, -1)
         else:
-            f = self.facing_taps @ self._facing.a[np.clip(np.arange(lo, hi), 0, n - 1)].reshape(hi - lo, -1)
+            f = self.facing_taps @ self._facing[np.clip(np.arange(lo, hi), 0, n - 1)].reshape(hi - lo, -1)
         f = f.reshape(self.n_chars, 3)
         heading = np.arctan2(f[:, 0], f[:, 2])  # the direction's angle: normalising it first changes nothing
         if t + self.facing_radius + 1 <= n or self._ended:
@@ -136,15 +160,15 @@ class CrowdStreamer:
 
     def _feature(self, t: int, n: int) -> np.ndarray:
         """Feature frames t (N, 66) when frames [0, n) are known and t + 1 < n (or t is the last frame)."""
-        p = self._positions.a[t]
+        p = self._positions[t]
         h = self._heading(t, n)
         out = np.empty((self.n_chars, feat.N_FEATURES))
         out[:, feat.POSITIONS] = feat.pose_features(p, h)
         if t + 1 < n:
-            out[:, feat.ROOT] = feat.root_velocity(p[:, feat.HIPS], self._positions.a[t + 1][:, feat.HIPS], h,
+            out[:, feat.ROOT] = feat.root_velocity(p[:, feat.HIPS], self._positions[t + 1][:, feat.HIPS], h,
                                                    self._heading(t + 1, n), self.fps)  # fmt: skip
         else:  # the last frame repeats the previous frame's velocities, as features.encode does
-            out[:, feat.ROOT] = self._features.a[t - 1][:, feat.ROOT] if t else 0.0
+            out[:, feat.ROOT] = self._features[t - 1][:, feat.ROOT] if t else 0.0
         if t == 0:
             self._start = np.stack([p[:, feat.HIPS, 0], p[:, feat.HIPS, 2], h], axis=-1)
         return out
@@ -163,8 +187,8 @@ class CrowdStreamer:
     def _window(self, start: int, stop: int, blended: bool) -> None:
         """R over frames [start, stop) of M and of the input, every character in one batch; accumulate the
         (blended) change."""
-        m = self._m.a[start:stop].transpose(1, 0, 2)
-        x = self._x.a[start:stop].transpose(1, 0, 2)
+        m = self._m[start:stop].transpose(1, 0, 2)
+        x = self._x[start:stop].transpose(1, 0, 2)
         if self.mode == "full":
             change = self.model.refine(m) - x
         else:  # delta: R(M) - R(I)
@@ -173,8 +197,8 @@ class CrowdStreamer:
         w = self.blend if blended else np.ones((stop - start, 1, 1), np.float32)
         self._acc.grow(stop)
         self._norm.grow(stop)
-        self._acc.a[start:stop] += w * change.transpose(1, 0, 2)
-        self._norm.a[start:stop] += w
+        self._acc.add(slice(start, stop), w * change.transpose(1, 0, 2))
+        self._norm.add(slice(start, stop), w)
 
     def _advance_refine(self, final: bool) -> None:
         n = self._m.n
@@ -194,8 +218,8 @@ class CrowdStreamer:
 
     def _changes(self, idx: np.ndarray | slice) -> np.ndarray:
         if self.mode == "none":
-            return self._m.a[idx] - self._x.a[idx]
-        return self._acc.a[idx] / self._norm.a[idx]
+            return self._m[idx] - self._x[idx]
+        return self._acc[idx] / self._norm[idx]
 
     def _emit(self, final: bool) -> list[list[StreamFrame]]:
         """The frames whose low-passed change is final, through the output stage, decoded and solved onto the
@@ -213,8 +237,8 @@ class CrowdStreamer:
             window = np.clip(t[:, None] + np.arange(-r, r + 1), 0, self._refined - 1)
             change = np.einsum("k,rkcf->rcf", self.lp_taps, self._changes(window))
         change = change.reshape(len(t), self.n_chars, feat.N_FEATURES).astype(np.float32)
-        out = output.apply_change(self._x.a[t], change, self.strength)
-        y = output.denormalise(out, self._features.a[t], self.model.mean, self.model.std, self.model.keep_root)
+        out = output.apply_change(self._x[t], change, self.strength)
+        y = output.denormalise(out, self._features[t], self.model.mean, self.model.std, self.model.keep_root)
         assert self._start is not None
         world = np.empty((len(t), self.n_chars, feat.N_JOINTS, 3))
         for k in range(len(t)):  # decode in order: the root integrates
@@ -229,7 +253,21 @@ class CrowdStreamer:
         self._emitted = ready.stop
         return [[StreamFrame(int(i), quats[k, c], root[k, c]) for k, i in enumerate(t)] for c in range(self.n_chars)]
 
+    def _forget(self) -> None:
+        """Drop the frames no stage reads again: every read is at or after the first frame still to emit, less
+        the low-pass, refine and facing windows (``_Frames.forget``; the headings of frames before it too)."""
+        before = max(0, self._emitted - self.window - self.lp_radius - self.facing_radius - 2)
+        for frames in (self._positions, self._facing, self._features, self._x, self._m, self._acc, self._norm):
+            frames.forget(before)
+        if len(self._headings) > 4 * (self.latency + self.window):
+            self._headings = {t: h for t, h in self._headings.items() if t >= before}
+
     # ------------------------------------------------------------------------------------------------ API
+
+    @property
+    def frames_held(self) -> int:
+        """Frames kept in memory (per character): bounded however long the stream runs."""
+        return len(self._positions.a)
 
     def push(self, frames: np.ndarray) -> list[list[StreamFrame]]:
         """Add every character's next canonical frame (N, 21, 3) metres; returns, per character, the stylised
@@ -244,7 +282,9 @@ class CrowdStreamer:
         self._positions.append(frames)
         self._advance_features(self._positions.n, final=False)
         self._advance_refine(final=False)
-        return self._emit(final=False)
+        out = self._emit(final=False)
+        self._forget()
+        return out
 
     def flush(self) -> list[list[StreamFrame]]:
         """End the streams: the remaining frames, computed as offline computes a clip's last frames."""
@@ -267,6 +307,11 @@ class Streamer:
         self.crowd = CrowdStreamer(model, [style], refine_window=refine_window, refine_hop=refine_hop,
                                    strength=strength)  # fmt: skip
         self.window, self.hop, self.latency = self.crowd.window, self.crowd.hop, self.crowd.latency
+
+    @property
+    def frames_held(self) -> int:
+        """Frames kept in memory: bounded however long the stream runs."""
+        return self.crowd.frames_held
 
     def push(self, frame: np.ndarray) -> list[StreamFrame]:
         """Add the next canonical frame (21, 3) metres; returns the stylised frames that became final."""

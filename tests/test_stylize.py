@@ -368,3 +368,12 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
     assert np.abs(streamed - positions).max() > 1e-3  # and it did stylise
     with pytest.raises(ValueError, match="has ended"):
         stream.push(positions[0])
+    # A long stream (the clip four times over) keeps a bounded window of frames and still equals offline.
+    looped = np.concatenate([positions + [2.0 * k, 0.0, 0.0] for k in range(4)])
+    offline = stylize.stylize_clip(model, looped, FPS, "tired", fix_feet=False)
+    stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
+    out = [f for frame in looped for f in stream.push(frame)] + stream.flush()
+    assert stream.frames_held <= 256 < len(looped)
+    last = len(looped) - 16  # offline adds one window flush with the end (the clip does not end on a hop)
+    gap = np.stack([f.positions for f in out[:last]]) - offline.final[:last]
+    assert np.abs(gap).max() < 1e-4
