@@ -117,6 +117,7 @@ fewshot:
   clips: !spec {default: [1, 3, 10], items: {type: integer, minimum: 1}, minItems: 1}
   steps: !spec {default: null, type: ["null", integer], minimum: 1}  # add-style steps (null: its default)
   seed: !spec {default: 0, minimum: 0}
+  mirror: false          # add-style --mirror: learn from the clips' left-right mirror images too
   evaluate: !spec {default: {strengths: [1.0], pace_table: false, sample_gif_styles: 0}, type: object}  # over the `evaluate` section
 
 # Batch stylization by the workflow (target results/stylized): every BVH of `inputs` (files or folders) into every

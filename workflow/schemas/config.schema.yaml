@@ -495,6 +495,8 @@ properties:
       seed:
         type: integer
         minimum: 0
+      mirror:
+        type: boolean
       evaluate:
         type: object
   stylize:
