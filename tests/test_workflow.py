@@ -239,11 +239,12 @@ def test_fewshot_target(tmp_path: Path) -> None:
 
     work = workflow_copy(tmp_path)
     overlay = work / "fewshot.yaml"
-    overlay.write_text("variants: [full]\nfewshot: {styles: [zombie], clips: [1, 2], steps: 4}\n")
+    overlay.write_text("variants: [full]\nfewshot: {styles: [zombie], clips: [1, 2], steps: 4, draws: 2}\n")
     proc = _snakemake(work, "results/fewshot/summary.md", "--configfile", "config/ci.yaml", str(overlay),
                       timeout=1500)  # fmt: skip
     jobs = _planned(proc)
     assert jobs["pretrain_refine_fewshot"] == 1 and jobs["train_gan_fewshot"] == 1 and jobs["add_style_fewshot"] == 2
+    assert jobs["add_style_fewshot_draw"] == 2  # the second draw of 1 and of 2 clips
     models = work / "results" / "fewshot" / "zombie" / "models"
     left_out = load_model_file(models / "gan_full.npz")[0]
     assert left_out.styles == ["tired"] and left_out.extra["excluded_styles"] == ["zombie"]
@@ -252,8 +253,15 @@ def test_fewshot_target(tmp_path: Path) -> None:
     with open(work / "results" / "fewshot" / "summary.csv") as fh:
         rows = list(csv.DictReader(fh))
     methods = {r["method"] for r in rows if r["group"] == "all"}
-    assert {"reslgan", "added_1", "added_2", "identity", "offset"} <= methods
+    assert {"reslgan", "added_1", "added_2", "added_1_d1", "added_2_d1", "added_2_mean", "identity",
+            "offset"} <= methods
     assert all(r["style"] == "zombie" for r in rows)
+    by_method = {r["method"]: r for r in rows if r["group"] == "all"}
+    assert float(by_method["added_2_mean"]["SRA"]) == pytest.approx(
+        (float(by_method["added_2"]["SRA"]) + float(by_method["added_2_d1"]["SRA"])) / 2)  # fmt: skip
+    draw0, draw1 = (load_model_file(models / f"{m}.npz")[0].extra["added_styles"]["zombie"]
+                    for m in ("added_2", "added_2_d1"))  # fmt: skip
+    assert draw1["seed"] == draw0["seed"] + 1  # the second draw: another clip order and add-style seed
     assert all(float(r["add_style_cpu_s"]) > 0 for r in rows if r["method"].startswith("added_"))
     assert "# Few-shot styles" in (work / "results" / "fewshot" / "summary.md").read_text()
 

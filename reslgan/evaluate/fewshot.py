@@ -51,10 +51,12 @@ def add_from_split(index_path: Path, model_path: Path, style: str, n_clips: int,
     cpu0, wall0 = time.process_time(), time.perf_counter()
     result = add_style(model_path, style, clips, out_path, steps=steps or ADD_STYLE_STEPS, seed=seed, mirror=mirror,
                        threads=threads)  # fmt: skip
-    record = {"style": style, "clips": n_clips, "files": result.clips.files, "seconds_of_motion": result.clips.seconds,
-              "windows": len(result.clips.windows), "mirror": result.clips.mirrored, "steps": result.steps, "wall_s": time.perf_counter() - wall0,
-              "cpu_s": time.process_time() - cpu0, "threads": threads, "margin": [result.margin_before,
-              result.margin_after], "posture_reached": [result.posture_before, result.posture_after]}  # fmt: skip
+    record = {"style": style, "clips": n_clips, "seed": seed, "files": result.clips.files,
+              "seconds_of_motion": result.clips.seconds, "windows": len(result.clips.windows),
+              "mirror": result.clips.mirrored, "steps": result.steps, "wall_s": time.perf_counter() - wall0,
+              "cpu_s": time.process_time() - cpu0, "threads": threads,
+              "margin": [result.margin_before, result.margin_after],
+              "posture_reached": [result.posture_before, result.posture_after]}  # fmt: skip
     write_text(Path(record_path), json.dumps(record, indent=1) + "\n")
     print(result.summary())
     return Path(out_path)
@@ -72,20 +74,32 @@ def _float(value: object) -> float:
         return math.nan
 
 
-def summary_rows(eval_dirs: Mapping[str, Path], records: Mapping[str, Mapping[int, Mapping]]) -> list[dict]:
-    """One row per style x action group x method (``reslgan``: trained in; ``added_N``: N clips; the baselines)."""
+_MEANED = ("SRA", "SRA_pose", "SRA_pose_vs_trained_in", "FMD_vs_identity", "traj_end_err_m", "skating_ratio",
+           "skating_real", "skating_input", "jitter_ratio", "CRA", "add_style_wall_s", "add_style_cpu_s")
+
+
+def added_clips(method: str) -> int | None:
+    """The clip count of an added-style method name (``added_N`` or ``added_N_dK``, draw K), else None."""
+    return int(method.split("_")[1]) if method.startswith("added_") else None
+
+
+def summary_rows(eval_dirs: Mapping[str, Path], records: Mapping[str, Mapping[str, Mapping]]) -> list[dict]:
+    """One row per style x action group x method (``reslgan``: trained in; ``added_N[_dK]``: N clips, draw K; the
+    baselines), then per clip count drawn more than once ``added_N_mean``: the mean over its draws (a few clips
+    are a sample of the style: one draw says as much about the clips as about add-style)."""
     rows = []
     for style, eval_dir in eval_dirs.items():
         per_style = [r for r in read_csv_rows(Path(eval_dir) / "per_style.csv") if r["style"] == style]
         headline = {(r["method"], r["group"]): r for r in read_csv_rows(Path(eval_dir) / "headline.csv")}
         trained_in = {r["group"]: _float(r["SRA_pose"]) for r in per_style if r["method"] == "reslgan"}
+        style_rows = []
         for r in per_style:
             method, group = r["method"], r["group"]
             head = headline.get((method, group), {})
-            n_clips = int(method.split("_", 1)[1]) if method.startswith("added_") else None
-            rec = records.get(style, {}).get(n_clips, {}) if n_clips else {}
+            n_clips = added_clips(method)
+            rec = records.get(style, {}).get(method, {})
             base = trained_in.get(group, math.nan)
-            rows.append({
+            style_rows.append({
                 "style": style, "group": group, "method": method, "clips": n_clips or "",
                 "seconds_of_motion": rec.get("seconds_of_motion", ""), "n": r["n"], "SRA": _float(r["SRA"]),
                 "SRA_pose": _float(r["SRA_pose"]),
@@ -95,6 +109,17 @@ def summary_rows(eval_dirs: Mapping[str, Path], records: Mapping[str, Mapping[in
                                                      "skating_input", "jitter_ratio", "CRA")},
                 "add_style_wall_s": rec.get("wall_s", ""), "add_style_cpu_s": rec.get("cpu_s", ""),
             })  # fmt: skip
+        draws: dict[tuple[str, int], list[dict]] = {}
+        for row in style_rows:
+            if row["clips"] != "":
+                draws.setdefault((row["group"], row["clips"]), []).append(row)
+        for (group, n_clips), same in draws.items():
+            if len(same) > 1:
+                style_rows.append({"style": style, "group": group, "method": f"added_{n_clips}_mean", "clips": n_clips,
+                                   "seconds_of_motion": float(np.mean([_float(r["seconds_of_motion"]) for r in same])),
+                                   "n": same[0]["n"],
+                                   **{k: float(np.mean([_float(r[k]) for r in same])) for k in _MEANED}})  # fmt: skip
+        rows += style_rows
     return rows
 
 
@@ -103,15 +128,16 @@ def write_summary(eval_dirs: Mapping[str, Path], record_paths: Sequence[Path], s
     """The few-shot table (markdown and CSV) of the per-style evaluations and the add-style records."""
     from reslgan.evaluate.report import csv_text
 
-    records: dict[str, dict[int, dict]] = {}
+    records: dict[str, dict[str, dict]] = {}  # style -> method (the record's file name: added_N[_dK]) -> record
     for path in record_paths:
         rec = json.loads(Path(path).read_text())
-        records.setdefault(rec["style"], {})[int(rec["clips"])] = rec
+        records.setdefault(rec["style"], {})[Path(path).stem] = rec
     rows = summary_rows(eval_dirs, records)
     write_text(Path(table_csv), csv_text(rows, SUMMARY_COLUMNS))
     text = ["# Few-shot styles: `reslgan add-style` against the style trained in from the start", "",
             "Per style: R and G trained without it, the style added back from N train-split clips "
-            "(`added_N`), the test split stylised and judged by classifiers trained on every style "
+            "(`added_N`; `added_N_dK`: the K-th other draw of N clips, `added_N_mean` the mean of the draws), "
+            "the test split stylised and judged by classifiers trained on every style "
             "(they know the style; the model never saw it). `reslgan` is the default model, trained with the "
             "style from the start. `SRA_pose_vs_trained_in`: pose-only SRA over the trained-in model's "
             "(goal ≥ 0.8 at 3 clips). Content goals: trajectory ≤ 5 cm / 4 s, skating ≤ the larger of real "

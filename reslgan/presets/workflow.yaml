@@ -117,6 +117,7 @@ fewshot:
   clips: !spec {default: [1, 3, 10], items: {type: integer, minimum: 1}, minItems: 1}
   steps: !spec {default: null, type: ["null", integer], minimum: 1}  # add-style steps (null: its default)
   seed: !spec {default: 0, minimum: 0}
+  draws: !spec {default: 3, minimum: 1}  # draws of clips per count (clip order and add-style seed: seed + draw); the table gives each and their mean
   mirror: false          # add-style --mirror: learn from the clips' left-right mirror images too
   evaluate: !spec {default: {strengths: [1.0], pace_table: false, sample_gif_styles: 0}, type: object}  # over the `evaluate` section
 

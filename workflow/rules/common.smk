@@ -39,6 +39,8 @@ GAN_CFG = train_sections("generator", "discriminator", "gan", "inference")
 FEWSHOT = config["fewshot"]
 FEWSHOT_STYLES = [str(s) for s in FEWSHOT["styles"]]
 FEWSHOT_CLIPS = [int(n) for n in FEWSHOT["clips"]]
+# one added model per clip count and draw of clips: added_N (draw 0), added_N_dK (draw K: clip order seed + K)
+FEWSHOT_ADDED = [f"added_{n}" + (f"_d{k}" if k else "") for n in FEWSHOT_CLIPS for k in range(int(FEWSHOT["draws"]))]
 
 
 def without_style(cfg, section, style):
@@ -48,7 +50,7 @@ def without_style(cfg, section, style):
 
 def fewshot_evaluate_cfg(style):
     """The evaluation of one few-shot style: only that style, the added models beside the trained-in one."""
-    methods = ["reslgan", *(f"added_{n}" for n in FEWSHOT_CLIPS), "identity", "offset"]
+    methods = ["reslgan", *FEWSHOT_ADDED, "identity", "offset"]
     return {**config["evaluate"], **FEWSHOT["evaluate"], "styles": [style], "methods": methods}
 
 

@@ -5,6 +5,7 @@
 wildcard_constraints:
     style="|".join(FEWSHOT_STYLES),
     clips=r"\d+",
+    draw=r"\d+",
 
 
 use rule pretrain_refine as pretrain_refine_fewshot with:
@@ -59,6 +60,20 @@ rule add_style_fewshot:
         "../scripts/add_style_fewshot.py"
 
 
+use rule add_style_fewshot as add_style_fewshot_draw with:
+    output:
+        model=results_path("fewshot/{style}/models/added_{clips}_d{draw}.npz"),
+        record=results_path("fewshot/{style}/models/added_{clips}_d{draw}.json"),
+    params:
+        steps=FEWSHOT["steps"],
+        seed=lambda wildcards: FEWSHOT["seed"] + int(wildcards.draw),
+        mirror=FEWSHOT["mirror"],
+    log:
+        results_path("fewshot/{style}/logs/add_style_{clips}_d{draw}.log"),
+    benchmark:
+        results_path("fewshot/{style}/benchmarks/add_style_{clips}_d{draw}.tsv")
+
+
 rule evaluate_fewshot:
     """The test split in the left-out style: trained-in model, added-style models, identity and offset."""
     input:
@@ -66,11 +81,11 @@ rule evaluate_fewshot:
         stores=expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES),
         refine=results_path("models/refine.pt"),
         trained_in=results_path("models/gan_full.npz"),
-        added=expand(results_path("fewshot/{{style}}/models/added_{clips}.npz"), clips=FEWSHOT_CLIPS),
+        added=expand(results_path("fewshot/{{style}}/models/{name}.npz"), name=FEWSHOT_ADDED),
     output:
         directory(results_path("fewshot/{style}/eval")),
     params:
-        names=[f"added_{n}" for n in FEWSHOT_CLIPS],
+        names=FEWSHOT_ADDED,
         cfg=lambda wildcards: fewshot_evaluate_cfg(wildcards.style),
         seed=config["seed"],
     threads: 1
@@ -86,8 +101,7 @@ rule fewshot_summary:
     """The few-shot table: each left-out style added back from 1, 3, 10 clips against the trained-in model."""
     input:
         evals=expand(results_path("fewshot/{style}/eval"), style=FEWSHOT_STYLES),
-        records=expand(results_path("fewshot/{style}/models/added_{clips}.json"), style=FEWSHOT_STYLES,
-                       clips=FEWSHOT_CLIPS),
+        records=expand(results_path("fewshot/{style}/models/{name}.json"), style=FEWSHOT_STYLES, name=FEWSHOT_ADDED),
     output:
         summary=results_path("fewshot/summary.md"),
         table=results_path("fewshot/summary.csv"),

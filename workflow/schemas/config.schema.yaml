@@ -495,6 +495,9 @@ properties:
       seed:
         type: integer
         minimum: 0
+      draws:
+        type: integer
+        minimum: 1
       mirror:
         type: boolean
       evaluate:
