@@ -150,7 +150,7 @@ def _cmd_add_style(args: argparse.Namespace) -> int:
     from reslgan.train.add_style import add_style
 
     result = add_style(args.model, args.name, args.clips, args.output, steps=args.steps, seed=args.seed, lr=args.lr,
-                       skeleton=args.skeleton, action=args.action, replace=args.replace, mirror=args.mirror,
+                       skeleton=args.skeleton, action=args.action, replace=args.replace,
                        threads=args.threads)  # fmt: skip
     for note in result.clips.skipped:
         print(f"warning: {note}", file=sys.stderr)
@@ -305,8 +305,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
                    "style's --pace style)")  # fmt: skip
     p.add_argument("--replace", action="store_true", help="relearn a style the model already knows")
-    p.add_argument("--mirror", action="store_true", help="also learn from the clips mirrored left-right: twice the "
-                   "motion, left and right turns alike, for a style that is the same on both sides (not a limp)")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.set_defaults(func=_cmd_add_style)
 

@@ -59,9 +59,6 @@ _LEFT_ARM, _RIGHT_ARM = CANONICAL.index("LeftArm"), CANONICAL.index("RightArm")
 #: Ankle (Foot) and toe (ToeBase) joints, left then right; contact columns are (LA, LT, RA, RT).
 ANKLES = (CANONICAL.index("LeftFoot"), CANONICAL.index("RightFoot"))
 TOES = (CANONICAL.index("LeftToeBase"), CANONICAL.index("RightToeBase"))
-#: Each joint's mirror image (Left* <-> Right*; the spine and head are their own): ``mirror``.
-MIRROR_JOINTS = np.array([CANONICAL.index(n.replace("Left", "Right") if "Left" in n else n.replace("Right", "Left"))
-                          for n in CANONICAL_NAMES])  # fmt: skip
 
 #: Contact thresholds (see ``foot_contacts``): height above the joint's rest height, horizontal speed.
 CONTACT_HEIGHT_M = 0.05
@@ -169,19 +166,6 @@ def root_velocity(hips: np.ndarray, hips_next: np.ndarray, heading: np.ndarray, 
     out[..., 0] = wrap_angle(np.asarray(heading_next) - np.asarray(heading))
     out[..., 1], out[..., 2] = step[..., 2], step[..., 0]
     out *= fps
-    return out
-
-
-def mirror(features: np.ndarray) -> np.ndarray:
-    """Feature frames (..., 66) of the same motion mirrored left-right: world x negated and every Left joint
-    swapped with its Right one, so the local pose's sideways axis, the turning rate and the sideways speed change
-    sign (``encode`` of the mirrored positions, exactly). Why: a few clips of a style that is the same on both
-    sides (a proud or feminine walk, unlike a limp) teach it twice as much, and left and right turns alike."""
-    f = np.asarray(features, dtype=np.float64)
-    pose = f[..., POSITIONS].reshape(*f.shape[:-1], N_JOINTS, 3)[..., MIRROR_JOINTS, :] * np.array([-1.0, 1.0, 1.0])
-    out = np.empty(f.shape)
-    out[..., POSITIONS] = pose.reshape(*f.shape[:-1], N_POSE)
-    out[..., TURN], out[..., FORWARD], out[..., SIDEWAYS] = -f[..., TURN], f[..., FORWARD], -f[..., SIDEWAYS]
     return out
 
 

@@ -91,19 +91,6 @@ def test_same_seed_same_weights(tiny_model: Path, shared_mocap: Path, tmp_path: 
     assert all(np.array_equal(a[k], b[k]) for k in a)
 
 
-def test_mirror_learns_from_the_mirror_images_too(tiny_model: Path, shared_mocap: Path, tmp_path: Path, capsys,
-                                                  torch_one_thread) -> None:  # fmt: skip
-    clip = str(shared_mocap / BANDAI2.format(1))
-    for flags in ([], ["--mirror"]):
-        out = tmp_path / f"m{len(flags)}.npz"
-        assert main(["add-style", clip, "--model", str(tiny_model), "--name", "youthful", "-o", str(out),
-                     "--steps", "2", *flags]) == 0  # fmt: skip
-    printed = capsys.readouterr().out
-    plain, mirrored = (load_model_file(tmp_path / f"m{k}.npz")[0].extra["added_styles"]["youthful"] for k in (0, 1))
-    assert plain["mirror"] is False and mirrored["mirror"] is True
-    assert mirrored["windows"] == 2 * plain["windows"] and "half of them mirrored" in printed
-
-
 def _short_clip(source: Path, frames: int, out: Path) -> Path:
     motion = bvh.read(source)
     from dataclasses import replace

@@ -360,18 +360,3 @@ def test_real_clips_round_trip(shared_mocap):
             assert 0.8 < np.median(f[:, 64]) < 1.8, (path, np.median(f[:, 64]))  # measured 0.87, 1.08, 1.00
             assert np.abs(np.median(f[:, 65])) < 0.2, path
             assert 0.4 < c[:, [1, 3]].mean() < 0.75, (path, c.mean(axis=0))  # measured 0.57-0.59
-
-
-@pytest.mark.parametrize("seed", [0, 1])
-def test_mirror_is_encode_of_the_mirrored_motion(seed):
-    """mirror(encode(p)) == encode(p mirrored: x negated, Left and Right joints swapped); twice is the identity."""
-    rng = np.random.default_rng(seed)
-    pos = smooth_random_motion(rng, n=240, speed=3.0, turn=3.0)
-    mirrored = pos[:, feat.MIRROR_JOINTS] * np.array([-1.0, 1.0, 1.0])
-    f = feat.encode(pos, FPS)
-    m = feat.mirror(f)
-    np.testing.assert_allclose(m, feat.encode(mirrored, FPS), atol=1e-9)
-    np.testing.assert_array_equal(feat.mirror(m), f)
-    assert np.sign(m[:, feat.TURN]).tolist() == (-np.sign(f[:, feat.TURN])).tolist()  # a left turn becomes a right one
-    left_foot, right_foot = feat.ANKLES
-    np.testing.assert_array_equal(m[:, 3 * left_foot + 1], f[:, 3 * right_foot + 1])  # heights swap sides

@@ -118,7 +118,6 @@ fewshot:
   steps: !spec {default: null, type: ["null", integer], minimum: 1}  # add-style steps (null: its default)
   seed: !spec {default: 0, minimum: 0}
   draws: !spec {default: 3, minimum: 1}  # draws of clips per count (clip order and add-style seed: seed + draw); the table gives each and their mean
-  mirror: false          # add-style --mirror: learn from the clips' left-right mirror images too
   evaluate: !spec {default: {strengths: [1.0], pace_table: false, sample_gif_styles: 0}, type: object}  # over the `evaluate` section
 
 # Batch stylization by the workflow (target results/stylized): every BVH of `inputs` (files or folders) into every

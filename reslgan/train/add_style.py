@@ -62,7 +62,6 @@ class StyleClips:
     windows: np.ndarray  # (N, W, 66) unnormalised features
     files: list[dict]  # per clip used: file, sha256, frames, seconds
     skipped: list[str] = field(default_factory=list)  # why a clip gave no window
-    mirrored: bool = False  # the windows' second half is the first half's mirror image (``features.mirror``)
 
     @property
     def seconds(self) -> float:
@@ -119,8 +118,7 @@ class AddStyleResult:
 
     def summary(self) -> str:
         return (f"{self.path}: style {self.style!r} added from {len(self.clips.files)} clip(s), "
-                f"{self.clips.seconds:.1f} s of motion ({len(self.clips.windows)} windows"
-                f"{', half of them mirrored' if self.clips.mirrored else ''}), {self.steps} steps in "
+                f"{self.clips.seconds:.1f} s of motion ({len(self.clips.windows)} windows), {self.steps} steps in "
                 f"{self.seconds:.0f} s\n"
                 f"  D's margin (clips minus outputs; 0 = D cannot tell them apart): {self.margin_before:.3f} at the "
                 f"start, {self.margin_after:.3f} at the end\n"
@@ -185,15 +183,12 @@ def add_style(
     model_path: str | Path, name: str, clips: Sequence[str | Path], out_path: str | Path, *,
     steps: int = ADD_STYLE_STEPS, seed: int = 0, lr: float = ADD_STYLE_LR, batch_size: int | None = None,
     skeleton: str | Path | dict = "auto",
-    action: str = "walk", replace: bool = False, mirror: bool = False, progress: bool = True,
-    threads: int | None = None,
+    action: str = "walk", replace: bool = False, progress: bool = True, threads: int | None = None,
 ) -> AddStyleResult:  # fmt: skip
     """Write ``out_path``: the model of ``model_path`` with style ``name`` learnt from ``clips`` (module docstring).
 
     ``action``: what the clips show (a walk's pace becomes the style's ``--pace style``); ``replace``: relearn a
-    style the model already knows (its rows only); ``mirror``: learn from the clips' left-right mirror images too
-    (``features.mirror``: for a style that is the same on both sides, not a limp). Raises ValueError naming the
-    file or the clip on bad input.
+    style the model already knows (its rows only). Raises ValueError naming the file or the clip on bad input.
     """
     model_path, out_path = Path(model_path), Path(out_path)
     if steps < 1:
@@ -211,9 +206,6 @@ def add_style(
                          "choose another name or pass --replace to relearn it")  # fmt: skip
     window = int(adaptation.neutral.shape[1])
     style_clips = read_style_clips(clips, record.fps, window, skeleton)
-    if mirror:
-        style_clips = StyleClips(np.concatenate([style_clips.windows, features.mirror(style_clips.windows)]),
-                                 style_clips.files, style_clips.skipped, mirrored=True)  # fmt: skip
     with torch_threads(threads):
         return _adapt(model_path, out_path, record, gen, ref, adaptation, name, style_clips, steps, seed, lr,
                       batch_size, action, progress)  # fmt: skip
@@ -327,7 +319,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
                        [name])[name]  # fmt: skip
     added = dict(record.extra.get("added_styles", {}))
     added[name] = {"clips": style_clips.files, "windows": int(len(real)), "steps": steps, "seed": seed, "lr": lr,
-                   "batch_size": b, "action": action, "mirror": style_clips.mirrored, "base_model": str(model_path),
+                   "batch_size": b, "action": action, "base_model": str(model_path),
                    "base_model_sha256": _sha256(model_path), "seconds": seconds, "margin": [margin0, margin1],
                    "posture_reached": [posture0, posture1]}  # fmt: skip
     new_record = ModelRecord(**{**{f: getattr(record, f) for f in record.__dataclass_fields__},

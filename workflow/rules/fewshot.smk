@@ -50,7 +50,6 @@ rule add_style_fewshot:
     params:
         steps=FEWSHOT["steps"],
         seed=FEWSHOT["seed"],
-        mirror=FEWSHOT["mirror"],
     threads: 1
     log:
         results_path("fewshot/{style}/logs/add_style_{clips}.log"),

@@ -498,8 +498,6 @@ properties:
       draws:
         type: integer
         minimum: 1
-      mirror:
-        type: boolean
       evaluate:
         type: object
   stylize:

@@ -9,6 +9,5 @@ with log_to(snakemake.log[0]):  # noqa: F821
     add_from_split(
         shards / "index.parquet", Path(snakemake.input.model), snakemake.wildcards.style,  # noqa: F821
         int(snakemake.wildcards.clips), Path(snakemake.output.model), Path(snakemake.output.record),  # noqa: F821
-        steps=snakemake.params.steps, seed=snakemake.params.seed, mirror=snakemake.params.mirror,  # noqa: F821
-        threads=snakemake.threads,  # noqa: F821
+        steps=snakemake.params.steps, seed=snakemake.params.seed, threads=snakemake.threads,  # noqa: F821
     )
