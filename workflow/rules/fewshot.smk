@@ -66,7 +66,6 @@ use rule add_style_fewshot as add_style_fewshot_draw with:
     params:
         steps=FEWSHOT["steps"],
         seed=lambda wildcards: FEWSHOT["seed"] + int(wildcards.draw),
-        mirror=FEWSHOT["mirror"],
     log:
         results_path("fewshot/{style}/logs/add_style_{clips}_d{draw}.log"),
     benchmark:
