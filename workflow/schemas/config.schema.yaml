@@ -321,6 +321,8 @@ properties:
                 type: number
               foot_height:
                 type: number
+              feature_match:
+                type: number
           neutral_style:
             type: string
           min_windows_per_style:
