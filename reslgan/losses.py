@@ -141,20 +141,6 @@ class ReconstructionLoss(torch.nn.Module):
         }
 
 
-def style_feature_match(fake: torch.Tensor, real: torch.Tensor, style: torch.Tensor, n_styles: int) -> torch.Tensor:
-    """Mean over the batch's styles of the squared distance between the per-style batch means of D's features
-    (B, C) of G's outputs and of their speed-paired real windows, each feature scaled by its spread over the
-    real ones. Why: a style's sustained posture is a shift of the mean that the adversarial term alone may leave
-    (D can tell styles apart on other cues); ``reslgan add-style`` learns a new style by this term."""
-    onehot = torch.nn.functional.one_hot(style, n_styles).to(fake.dtype)  # (B, S)
-    counts = onehot.sum(0)
-    present = counts > 0
-    real = real.detach()
-    scale = real.std(0) + 1e-3
-    diff = (onehot.T @ (fake - real)) / counts.clamp(min=1)[:, None]  # per-style mean difference (S, C)
-    return ((diff[present] / scale) ** 2).mean()
-
-
 def weighted_sum(terms: dict[str, torch.Tensor], weights: dict[str, float]) -> torch.Tensor:
     """Sum of ``weights[k] * terms[k]`` over the terms with a non-zero weight (zero weights skip NaN-free)."""
     total = None

@@ -350,17 +350,3 @@ def test_missing_target_styles_is_a_clear_error(shards, refined, tmp_path) -> No
     with pytest.raises(ValueError, match=r"no target style has >= 10000 train windows besides 'neutral'"):
         train_gan(shards / "index.parquet", shards / "stats.npz", refined, tmp_path / "g.pt", tmp_path / "g.csv",
                   tmp_path / "g.png", cfg, "full", seed=1, device="cpu")  # fmt: skip
-
-
-def test_style_feature_match_compares_per_style_means() -> None:
-    """Zero for equal features; a shift of one style's outputs by one real spread costs 1 for that style alone."""
-    g = torch.Generator().manual_seed(0)
-    real = torch.randn(12, 5, generator=g)
-    style = torch.tensor([0, 0, 0, 0, 2, 2, 2, 2, 2, 2, 2, 2])
-    assert losses.style_feature_match(real.clone(), real, style, 3).item() == 0.0
-    fake = real.clone()
-    fake[:4] += real.std(0) + 1e-3  # style 0's outputs one spread off in every feature
-    cost = losses.style_feature_match(fake.requires_grad_(), real, style, 3)
-    assert cost.item() == pytest.approx(0.5, rel=1e-5)  # (1 + 0) / 2 styles present
-    cost.backward()
-    assert fake.grad[:4].abs().sum() > 0 and fake.grad[4:].abs().sum() == 0

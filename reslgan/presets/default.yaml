@@ -56,7 +56,6 @@ gan:
     change_acceleration: 1.0
     foot_contact: 10.0
     foot_height: 100.0
-    feature_match: 0.0    # G's per-style batch mean of D's features matched to the paired real windows' (add-style's objective)
   neutral_style: neutral
   min_windows_per_style: 8
   exclude_styles: !spec {default: [], items: {type: string}}  # styles left out of G's and D's training (the few-shot measurement)

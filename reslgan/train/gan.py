@@ -77,7 +77,6 @@ class GanTrainer:
         self.kind = gc["adversarial"]
         self.device = device
         self.gen_config = GeneratorConfig(**cfg["generator"])
-        self.n_styles = n_styles
         self.gen = Generator(n_styles, self.gen_config).to(device)
         self.disc = Discriminator(n_styles, DiscriminatorConfig(**cfg["discriminator"])).to(device)
         self.refine = refine.to(device).eval().requires_grad_(False)
@@ -169,9 +168,6 @@ class GanTrainer:
         disc.requires_grad_(False)
 
         terms = {"adversarial": losses.g_adversarial(disc(judged, b.style), kind)}
-        if self.weights.get("feature_match", 0.0) != 0.0:
-            terms["feature_match"] = losses.style_feature_match(disc.features(judged), disc.features(b.real[-1]),
-                                                                b.style, self.n_styles)  # fmt: skip
         # Refinement: how far M is from the motion R makes of it (|R(M) - M|^2 in the paper's full mode).
         refined = self.refine(motion) if self.refine_mode == "none" else out
         if self.weights["refine"] != 0.0:

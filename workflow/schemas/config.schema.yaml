@@ -321,8 +321,6 @@ properties:
                 type: number
               foot_height:
                 type: number
-              feature_match:
-                type: number
           neutral_style:
             type: string
           min_windows_per_style:
