@@ -10,7 +10,7 @@ give the same bone lengths and rotations.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -211,24 +211,31 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     solved = [root]
     world = root[:, None]  # the previous level's world rotations, (T, J, 3, 3)
     for step in _IK_STEPS:
+        if not step.n_single and not step.multi:  # only leaves: identity, and no deeper joint needs them
+            local.append(np.broadcast_to(_IDENTITY_QUAT, (t, len(step.joints), 4)))
+            continue
         parent_m = np.take(world, step.parent_rows, axis=1)
-        world = np.empty_like(parent_m)
+        world = np.empty_like(parent_m) if step.feeds_next else world  # the hands' world rotations go unused
         n = step.n_single
         if n:
             seen = bones[:, step.bones, None, :] @ parent_m[:, :n]  # (G_p^T d)^T, (T, J, 1, 3)
             q = (seen @ step.swing_map)[..., 0, :]  # (a x b, a.b)
             q[..., 3] += 1.0
             q = _half_turns(step.rest, q)
-            world[:, :n] = parent_m[:, :n] @ _swing_matrix(q)
+            if step.feeds_next:
+                world[:, :n] = parent_m[:, :n] @ _swing_matrix(q)
             local.append(q / np.sqrt((q * q) @ _ONES4)[..., None])
         for row, (k, kids) in enumerate(step.multi, start=n):
             dirs = normalise(positions[:, kids] - positions[:, k : k + 1])[0]
-            world[:, row] = _best_rotation(_REST_DIRS[kids], dirs, parent_m[:, row])
-            solved.append(np.swapaxes(parent_m[:, row], -1, -2) @ world[:, row])
+            solved_world = _best_rotation(_REST_DIRS[kids], dirs, parent_m[:, row])
+            if step.feeds_next:
+                world[:, row] = solved_world
+            solved.append(np.swapaxes(parent_m[:, row], -1, -2) @ solved_world)
             local.append(None)
         leaves = n + len(step.multi)
         if leaves < len(step.joints):
-            world[:, leaves:] = parent_m[:, leaves:]
+            if step.feeds_next:
+                world[:, leaves:] = parent_m[:, leaves:]
             local.append(np.broadcast_to(_IDENTITY_QUAT, (t, len(step.joints) - leaves, 4)))
     quats = iter(matrix_to_quat(np.stack(solved, axis=1)).transpose(1, 0, 2)[:, :, None])
     local = [next(quats) if q is None else q for q in local]
@@ -271,6 +278,7 @@ class _IKStep:
     bones: slice
     swing_map: np.ndarray
     multi: list[tuple[int, list[int]]]
+    feeds_next: bool = True  # a deeper level swings from these joints' world rotations
 
 
 def _ik_steps() -> tuple[list[_IKStep], np.ndarray, np.ndarray, np.ndarray]:
@@ -298,6 +306,8 @@ def _ik_steps() -> tuple[list[_IKStep], np.ndarray, np.ndarray, np.ndarray]:
         swing_child += [kids[k][0] for k in single]
         previous = joints
         order += joints
+    steps = [replace(step, feeds_next=deeper is not None and bool(deeper.n_single or deeper.multi))
+             for step, deeper in zip(steps, [*steps[1:], None], strict=True)]  # fmt: skip
     return steps, np.array(swing_joint), np.array(swing_child), np.argsort(order)
 
 
