@@ -15,7 +15,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from reslgan.motion import Motion, from_quaternions
-from reslgan.rotations import matrix_to_quat, normalise, quat_multiply, quat_to_matrix, slerp, two_vector_frame
+from reslgan.rotations import (
+    IDENTITY,
+    cross,
+    matrix_to_quat,
+    normalise,
+    quat_multiply,
+    quat_to_matrix,
+    slerp,
+    two_vector_frame,
+)
 from reslgan.skeleton import CANONICAL, Skeleton
 
 # Canonical joints that define the root (hips) frame: across = LeftUpLeg - RightUpLeg, up = Hips -> Spine.
@@ -132,7 +141,7 @@ def _swing_quat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     |q|^2 = 2 (1 + a.b): identity (0, 0, 0, 1) where either is zero (no test needed), a half turn about an axis
     perpendicular to a where b = -a."""
     q = np.empty((*np.broadcast_shapes(a.shape, b.shape)[:-1], 4))
-    q[..., :3] = a[..., _C1] * b[..., _C2] - a[..., _C2] * b[..., _C1]
+    q[..., :3] = cross(a, b)
     q[..., 3] = 1.0 + (a * b) @ _ONES3
     return _half_turns(a, q)
 
@@ -144,7 +153,7 @@ def _half_turns(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     if anti.any():
         aa = np.broadcast_to(a, q[..., :3].shape)[anti]
         helper = np.where(np.abs(aa[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        axis, ok = normalise(aa[:, _C1] * helper[:, _C2] - aa[:, _C2] * helper[:, _C1])
+        axis, ok = normalise(cross(aa, helper))
         q[anti] = np.where(ok[:, None], np.concatenate([axis, np.zeros((len(axis), 1))], axis=1), [0.0, 0.0, 0.0, 1.0])
     return q
 
@@ -182,7 +191,7 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     identity-like fallbacks, never NaN. Returns quats (T, 21, 4) and root positions (T, 3).
 
     Every bone direction is taken and normalised in one step before the tree is walked level by level
-    (6 levels, each a few numpy calls on all its joints and frames): one frame costs ~0.3 ms, not 3.
+    (6 levels, each a few numpy calls on all its joints and frames): one frame costs ~0.9 ms, not 1.9.
     """
     positions = np.asarray(positions, dtype=np.float64)
     if positions.ndim != 3 or positions.shape[1:] != (len(CANONICAL), 3):
@@ -212,7 +221,7 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     world = root[:, None]  # the previous level's world rotations, (T, J, 3, 3)
     for step in _IK_STEPS:
         if not step.n_single and not step.multi:  # only leaves: identity, and no deeper joint needs them
-            local.append(np.broadcast_to(_IDENTITY_QUAT, (t, len(step.joints), 4)))
+            local.append(np.broadcast_to(IDENTITY, (t, len(step.joints), 4)))
             continue
         parent_m = np.take(world, step.parent_rows, axis=1)
         world = np.empty_like(parent_m) if step.feeds_next else world  # the hands' world rotations go unused
@@ -236,7 +245,7 @@ def inverse_kinematics(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if leaves < len(step.joints):
             if step.feeds_next:
                 world[:, leaves:] = parent_m[:, leaves:]
-            local.append(np.broadcast_to(_IDENTITY_QUAT, (t, len(step.joints) - leaves, 4)))
+            local.append(np.broadcast_to(IDENTITY, (t, len(step.joints) - leaves, 4)))
     quats = iter(matrix_to_quat(np.stack(solved, axis=1)).transpose(1, 0, 2)[:, :, None])
     local = [next(quats) if q is None else q for q in local]
     return np.concatenate(local, axis=1)[:, _FROM_LEVEL_ORDER], positions[:, 0].copy()
@@ -330,11 +339,8 @@ def _quat_to_matrix_map() -> np.ndarray:
 
 
 _QUAT_TO_MATRIX = _quat_to_matrix_map()
-#: The index pairs of a cross product.
-_C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])
 _EYE = np.eye(3)
 _ONES3, _ONES4 = np.ones(3), np.ones(4)
-_IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
 #: 1 + a.b below this: a and b are (nearly) opposite, the swing is a half turn about a perpendicular axis.
 _ANTI = 1e-9
 
