@@ -69,6 +69,63 @@ def test_classifier_training_is_deterministic() -> None:
         assert torch.equal(value, b.model.state_dict()[key]), key
 
 
+def test_ensemble_is_the_mean_of_its_members() -> None:
+    """One member judges exactly as that classifier; two judge by their mean probabilities; unlike members fail."""
+    from reslgan.evaluate.classifiers import Ensemble
+
+    rng = np.random.default_rng(3)
+    x, y = separable_windows(90, 32, rng)
+    flat = x.reshape(-1, 66)
+    a, b = (train_classifier(x, y, flat.mean(0), flat.std(0), epochs=1, steps_per_epoch=4, seed=s) for s in (1, 2))
+    clip = np.concatenate([x[0], x[3]])
+    one = Ensemble([a])
+    assert one.predict_clip(clip)[0] == a.predict_clip(clip)[0]
+    np.testing.assert_allclose(one.predict_clip(clip)[1], a.predict_clip(clip)[1], rtol=0, atol=1e-7)
+    both = Ensemble([a, b])
+    probs = both.predict_clip(clip)[1]
+    np.testing.assert_allclose(probs, (a.predict_clip(clip)[1] + b.predict_clip(clip)[1]) / 2, rtol=0, atol=1e-7)
+    assert both.predict_clip(clip)[0] == both.classes[int(np.argmax(probs))] and abs(probs.sum() - 1) < 1e-6
+    window_probs = both.probabilities(x[:6])
+    assert window_probs.shape == (6, 3)
+    assert list(both.predict(x[:6])) == [both.classes[i] for i in window_probs.argmax(1)]
+    np.testing.assert_array_equal(both.embed(x[:2]), a.embed(x[:2]))  # FMD: the first member's space
+    acc = both.accuracy(x, y)
+    assert acc["n"] == 90 and set(acc["per_class"]) == {"slow", "mid", "fast"}
+    other = train_classifier(x[:60], np.where(y[:60] == "fast", "mid", y[:60]), flat.mean(0), flat.std(0),
+                             epochs=1, steps_per_epoch=2, seed=0)  # fmt: skip
+    with pytest.raises(ValueError, match="ensemble members differ"):
+        Ensemble([a, other])
+    with pytest.raises(ValueError, match="at least one classifier"):
+        Ensemble([])
+
+
+def test_judges_are_trained_once_and_loaded(tmp_path: Path) -> None:
+    """train_judges saves one file per judge and seed plus judges.json; load_judges gives the same verdicts."""
+    from reslgan.evaluate.judges import load_judges, train_judges
+
+    rng = np.random.default_rng(5)
+    x, y = separable_windows(90, 32, rng)
+    cols = {"style": y, "action": np.where(y == "fast", "run", "walk")}
+    windows = {split: (x, cols) for split in ("train", "val", "test")}
+    flat = x.reshape(-1, 66)
+    cfg = {"judge_seeds": [3, 4], "classifier_epochs": 1, "classifier_steps_per_epoch": 3, "classifier_batch_size": 16,
+           "classifier_lr": 1e-3, "classifier_patience": 1, "classifier_width": 16}  # fmt: skip
+    trained = train_judges(windows, flat.mean(0), flat.std(0), cfg, tmp_path, lambda _: None, fps=FPS)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "action-1.pt", "action.pt", "judges.json", "style-1.pt", "style.pt", "style_pose-1.pt", "style_pose.pt"]
+    assert [m.meta["seed"] for m in trained.style.members] == [3, 4]
+    loaded = load_judges(tmp_path)
+    assert loaded.seeds == [3, 4] and loaded.fps == FPS and loaded.accuracy["style"]["seeds"] == [3, 4]
+    clip = np.concatenate([x[1], x[4]])
+    for name in ("style", "style_pose", "action"):
+        np.testing.assert_array_equal(getattr(loaded, name).predict_clip(clip)[1],
+                                      getattr(trained, name).predict_clip(clip)[1])  # fmt: skip
+    with pytest.raises(ValueError, match="no trained judges here"):
+        load_judges(tmp_path / "nothing")
+    with pytest.raises(ValueError, match="judge_seeds must be distinct"):
+        train_judges(windows, flat.mean(0), flat.std(0), {**cfg, "judge_seeds": [1, 1]}, tmp_path, print, FPS)
+
+
 def test_classifier_accepts_any_length() -> None:
     model = MotionClassifier(3)
     for t in (1, 7, 240):
@@ -143,6 +200,37 @@ def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
     assert main(["judge", "--classifier", str(evaluated / "classifiers" / "style.pt"), str(sample)]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1].split("\t")
     assert line[0] == str(sample) and line[1] in ("neutral", "tired", "zombie") and len(line[2].split()) == 6
+
+
+def test_evaluate_loads_judges_trained_beforehand(evaluated: Path, tmp_path: Path) -> None:
+    """evaluate(judges_dir=...) grades with those judges (the workflow trains them once) and refuses another fps."""
+    import json
+    import shutil
+
+    from reslgan.evaluate.run import evaluate
+
+    root = evaluated.parent
+    shards, stores = root / "shards", [root / "store.h5"]
+    models = {"full": root / "models" / "gan_full.npz"}
+    cfg = {"methods": ["reslgan", "identity"], "classifier_epochs": 3, "classifier_steps_per_epoch": 15,
+           "sample_gif_styles": 0, "strengths": [1.0], "pace_table": False, "device": "cpu"}  # fmt: skip
+    out = evaluate(shards / "index.parquet", shards / "stats.npz", stores, models, root / "models" / "refine.pt",
+                   tmp_path / "eval", cfg, seed=1, progress=False, judges_dir=evaluated / "classifiers")  # fmt: skip
+    assert not (out / "classifiers").exists()
+    summary = (out / "summary.md").read_text()
+    assert f"judges loaded from {evaluated / 'classifiers'} (seeds [0, 1, 2])" in summary
+    # the same judges, the same verdicts as the evaluation that trained them
+    mine, theirs = (pq.read_table(p / "metrics.parquet").to_pandas() for p in (out, evaluated))
+    key = ["method", "style", "clip"]
+    joined = mine[mine.method == "reslgan"].merge(theirs, on=key, suffixes=("", "_t"))
+    assert len(joined) and (joined.pred_style == joined.pred_style_t).all()
+    other = tmp_path / "judges_30"
+    shutil.copytree(evaluated / "classifiers", other)
+    meta = json.loads((other / "judges.json").read_text())
+    (other / "judges.json").write_text(json.dumps({**meta, "fps": 60.0}))
+    with pytest.raises(ValueError, match="judges were trained at 60 fps but the models run at 30 fps"):
+        evaluate(shards / "index.parquet", shards / "stats.npz", stores, models, root / "models" / "refine.pt",
+                 tmp_path / "eval2", cfg, progress=False, judges_dir=other)  # fmt: skip
 
 
 def test_evaluate_metrics_rows(evaluated: Path) -> None:

@@ -189,6 +189,10 @@ def test_headline_over_training_seeds(tmp_path: Path) -> None:
     proc = _snakemake(work, "results/seeds/summary.md", "--configfile", "config/ci.yaml", str(overlay), timeout=1500)
     jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", proc.stdout + proc.stderr, re.M))
     assert jobs["pretrain_refine_seed"] == "2" and jobs["train_gan_seed"] == "2" and jobs["evaluate_seed"] == "2"
+    assert jobs["judges"] == "1"  # one set of judges grades every seed
+    for seed in (0, 1):
+        notes = (work / "results" / "seeds" / str(seed) / "eval" / "summary.md").read_text()
+        assert "judges loaded from results/judges (seeds [0, 1, 2])" in notes
     from reslgan.models.record import load_model_file
 
     a = load_model_file(work / "results" / "seeds" / "0" / "models" / "gan_full.npz")

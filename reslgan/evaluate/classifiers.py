@@ -121,21 +121,81 @@ class Classifier:
 
     def accuracy(self, windows: np.ndarray, labels: Sequence[str]) -> dict:
         """Window accuracy, balanced (mean per-class) accuracy and per-class accuracy with counts."""
-        labels = np.asarray(labels, dtype=object)
-        if len(labels) == 0:
-            return {"n": 0, "accuracy": float("nan"), "balanced_accuracy": float("nan"), "per_class": {}}
-        pred = self.predict(windows)
-        per_class = {}
-        for c in sorted(set(labels)):
-            m = labels == c
-            per_class[str(c)] = {"n": int(m.sum()), "accuracy": float(np.mean(pred[m] == c))}
-        known = [v["accuracy"] for c, v in per_class.items() if c in self.classes]
-        return {
-            "n": int(len(labels)),
-            "accuracy": float(np.mean(pred == labels)),
-            "balanced_accuracy": float(np.mean(known)) if known else float("nan"),
-            "per_class": per_class,
-        }
+        return window_accuracy(self.predict(windows) if len(labels) else np.zeros(0, object), labels, self.classes)
+
+
+def window_accuracy(pred: np.ndarray, labels: Sequence[str], classes: Sequence[str]) -> dict:
+    """Accuracy figures of predicted class names ``pred`` (N,) against ``labels`` (N,): window accuracy,
+    balanced (mean per-class over the known ``classes``) accuracy and per-class accuracy with counts."""
+    labels = np.asarray(labels, dtype=object)
+    if len(labels) == 0:
+        return {"n": 0, "accuracy": float("nan"), "balanced_accuracy": float("nan"), "per_class": {}}
+    per_class = {}
+    for c in sorted(set(labels)):
+        m = labels == c
+        per_class[str(c)] = {"n": int(m.sum()), "accuracy": float(np.mean(pred[m] == c))}
+    known = [v["accuracy"] for c, v in per_class.items() if c in classes]
+    return {
+        "n": int(len(labels)),
+        "accuracy": float(np.mean(pred == labels)),
+        "balanced_accuracy": float(np.mean(known)) if known else float("nan"),
+        "per_class": per_class,
+    }
+
+
+@dataclass
+class Ensemble:
+    """Classifiers of one kind (same label, classes and window) trained with different seeds, judging together:
+    the class of a window or clip is the argmax of their mean probabilities.
+
+    Why: one small net's verdict on generated motion depends on its training seed (on the shared data, one
+    seed's style judge called a model's old walks old 11 % of the time, the other two 89 %), so SRA measured
+    by one judge mixes the model's variance with the judge's. FMD is measured in the first member's embedding
+    space (one space, comparable with a single judge's).
+    """
+
+    members: list[Classifier]
+
+    def __post_init__(self) -> None:
+        if not self.members:
+            raise ValueError("an ensemble of judges needs at least one classifier")
+        first = self.members[0]
+        for m in self.members[1:]:
+            if (m.classes, m.label, m.window) != (first.classes, first.label, first.window):
+                raise ValueError(f"ensemble members differ: {m.label} {m.classes} window {m.window} vs "
+                                 f"{first.label} {first.classes} window {first.window}")  # fmt: skip
+
+    @property
+    def classes(self) -> list[str]:
+        return self.members[0].classes
+
+    @property
+    def label(self) -> str:
+        return self.members[0].label
+
+    def probabilities(self, windows: np.ndarray) -> np.ndarray:
+        """Mean class probabilities (N, C) of windows (N, T, 66) over the members."""
+        probs = [torch.softmax(torch.from_numpy(m.logits(windows)), dim=1).numpy() for m in self.members]
+        return np.mean(probs, axis=0)
+
+    def predict(self, windows: np.ndarray) -> np.ndarray:
+        probs = self.probabilities(windows)
+        return np.array(self.classes, dtype=object)[probs.argmax(axis=1)] if len(probs) else np.zeros(0, object)
+
+    def embed(self, windows: np.ndarray) -> np.ndarray:
+        """The first member's penultimate features: the space FMD is measured in."""
+        return self.members[0].embed(windows)
+
+    def clip_windows(self, features: np.ndarray) -> np.ndarray:
+        return self.members[0].clip_windows(features)
+
+    def predict_clip(self, features: np.ndarray) -> tuple[str, np.ndarray]:
+        """The class of a whole clip (T, 66): the mean over members of each one's mean softmax over the windows."""
+        probs = np.mean([m.predict_clip(features)[1] for m in self.members], axis=0)
+        return self.classes[int(probs.argmax())], probs
+
+    def accuracy(self, windows: np.ndarray, labels: Sequence[str]) -> dict:
+        return window_accuracy(self.predict(windows) if len(labels) else np.zeros(0, object), labels, self.classes)
 
 
 def _balanced_accuracy(pred: np.ndarray, target: np.ndarray) -> float:

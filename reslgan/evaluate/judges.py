@@ -1,12 +1,19 @@
 """The judges of an evaluation: style, pose-only style and action classifiers trained on real windows.
 
-Trained on the train split (early stop on the val split), tested on real test windows, saved beside the
-results. ``style_pose`` sees no root velocities, so an output that only changed its speed cannot pass
-for a style (see ``reslgan.evaluate.classifiers``).
+Each judge is an ``Ensemble`` of classifiers trained with the seeds ``evaluate.judge_seeds`` (not the seed of
+the models being judged, so every training seed of the seed table is graded by the same judges), on the train
+split (early stop on the val split), tested on real test windows. ``style_pose`` sees no root velocities, so an
+output that only changed its speed cannot pass for a style (see ``reslgan.evaluate.classifiers``).
+
+The workflow trains them once per data set (rule ``judges``, ``train_judge_files``) and every evaluation loads
+them (``load_judges``); ``evaluate`` called without a judges folder trains its own into ``classifiers/``.
+Files: ``<name>.pt`` (the first seed's, what ``reslgan judge`` reads), ``<name>-<k>.pt`` for the k-th further
+seed, and ``judges.json`` (seeds, frame rate, each ensemble's accuracy on the real test windows).
 """
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -14,20 +21,39 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan.evaluate.classifiers import Classifier, save_classifier, train_classifier
+from reslgan import config
+from reslgan.atomic import write_text
+from reslgan.evaluate.classifiers import Ensemble, load_classifier, save_classifier, train_classifier
+from reslgan.models import torch_threads
+from reslgan.shards import SPLITS, load_stats, load_windows
 
 #: name -> (label column, input channels)
 JUDGES = {"style": ("style", "all"), "style_pose": ("style", "pose"), "action": ("action", "all")}
+INDEX_FILE = "judges.json"
 
 
 @dataclass
 class Judges:
-    """The three classifiers with their real test accuracies (name -> accuracy dict)."""
+    """The three judges with their real test accuracies (name -> accuracy dict)."""
 
-    style: Classifier
-    style_pose: Classifier
-    action: Classifier
+    style: Ensemble
+    style_pose: Ensemble
+    action: Ensemble
     accuracy: dict[str, dict]
+    seeds: list[int]
+    fps: float
+
+
+def member_file(name: str, k: int) -> str:
+    """The file of the k-th seed's classifier of judge ``name``."""
+    return f"{name}.pt" if k == 0 else f"{name}-{k}.pt"
+
+
+def judge_seeds(ecfg: Mapping) -> list[int]:
+    seeds = [int(s) for s in ecfg["judge_seeds"]]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"evaluate.judge_seeds must be distinct seeds, at least one, got {ecfg['judge_seeds']!r}")
+    return seeds
 
 
 def train_judges(
@@ -35,34 +61,70 @@ def train_judges(
     mean: np.ndarray,
     std: np.ndarray,
     ecfg: Mapping,
-    seed: int,
     out_dir: Path,
     log: Callable[[str], None],
     fps: float = 60.0,
 ) -> Judges:
-    """Train every judge (early stop on the val split), test it on the test split, save it under ``classifiers/``."""
+    """Train every judge, one classifier per seed of ``ecfg['judge_seeds']`` (early stop on the val split), test
+    each ensemble on the test split and save them all under ``out_dir``."""
     train_w, train_cols = windows["train"]
     val_w, val_cols = windows["val"]
     test_w, test_cols = windows["test"]
     if len(train_w) == 0:
         raise ValueError("the train split has no windows; cannot train the style and action classifiers")
-    out: dict[str, Classifier] = {}
+    seeds = judge_seeds(ecfg)
+    out: dict[str, Ensemble] = {}
     accuracy: dict[str, dict] = {}
     for name, (label, channels) in JUDGES.items():
         t0 = time.perf_counter()
-        clf = train_classifier(
-            train_w, train_cols[label], mean, std, label=label, channels=channels,
-            val_windows=val_w if len(val_w) else None, val_labels=val_cols[label] if len(val_w) else None,
-            epochs=int(ecfg["classifier_epochs"]), steps_per_epoch=int(ecfg["classifier_steps_per_epoch"]),
-            batch_size=int(ecfg["classifier_batch_size"]), lr=float(ecfg["classifier_lr"]),
-            patience=int(ecfg["classifier_patience"]), width=int(ecfg["classifier_width"]), seed=seed,
-        )  # fmt: skip
-        acc = clf.accuracy(test_w, test_cols[label] if len(test_w) else [])
-        acc.update(train_seconds=time.perf_counter() - t0, classes=list(clf.classes))
-        acc["no_test_windows"] = [c for c in clf.classes if c not in acc["per_class"]]
-        clf.meta["test"] = {k: v for k, v in acc.items() if k != "per_class"}
-        clf.meta["fps"] = float(fps)  # the frame rate its windows were cut at (reslgan judge resamples to it)
-        save_classifier(clf, out_dir / "classifiers" / f"{name}.pt")
-        out[name], accuracy[name] = clf, acc
-        log(f"{name} classifier: {acc['accuracy']:.1%} on {acc['n']} real test windows ({acc['train_seconds']:.0f} s)")
-    return Judges(out["style"], out["style_pose"], out["action"], accuracy)
+        members = []
+        for k, seed in enumerate(seeds):
+            clf = train_classifier(
+                train_w, train_cols[label], mean, std, label=label, channels=channels,
+                val_windows=val_w if len(val_w) else None, val_labels=val_cols[label] if len(val_w) else None,
+                epochs=int(ecfg["classifier_epochs"]), steps_per_epoch=int(ecfg["classifier_steps_per_epoch"]),
+                batch_size=int(ecfg["classifier_batch_size"]), lr=float(ecfg["classifier_lr"]),
+                patience=int(ecfg["classifier_patience"]), width=int(ecfg["classifier_width"]), seed=seed,
+            )  # fmt: skip
+            clf.meta["fps"] = float(fps)  # the frame rate its windows were cut at (reslgan judge resamples to it)
+            clf.meta["test"] = {k_: v for k_, v in clf.accuracy(test_w, test_cols[label] if len(test_w) else []).items()
+                                if k_ != "per_class"}  # fmt: skip
+            save_classifier(clf, out_dir / member_file(name, k))
+            members.append(clf)
+        judge = Ensemble(members)
+        acc = judge.accuracy(test_w, test_cols[label] if len(test_w) else [])
+        acc.update(train_seconds=time.perf_counter() - t0, classes=list(judge.classes), seeds=seeds)
+        acc["no_test_windows"] = [c for c in judge.classes if c not in acc["per_class"]]
+        out[name], accuracy[name] = judge, acc
+        log(f"{name} judge ({len(seeds)} seeds): {acc['accuracy']:.1%} on {acc['n']} real test windows "
+            f"({acc['train_seconds']:.0f} s)")  # fmt: skip
+    write_text(out_dir / INDEX_FILE, json.dumps({"seeds": seeds, "fps": float(fps), "accuracy": accuracy}, indent=1))
+    return Judges(out["style"], out["style_pose"], out["action"], accuracy, seeds, float(fps))
+
+
+def load_judges(folder: Path) -> Judges:
+    """The judges ``train_judges`` saved in ``folder``; ValueError naming the folder if they are not there."""
+    folder = Path(folder)
+    index = folder / INDEX_FILE
+    if not index.is_file():
+        raise ValueError(f"{folder}: no trained judges here (no {INDEX_FILE}); run the judges rule or train_judges")
+    meta = json.loads(index.read_text())
+    seeds = [int(s) for s in meta["seeds"]]
+    judges = {name: Ensemble([load_classifier(folder / member_file(name, k)) for k in range(len(seeds))])
+              for name in JUDGES}  # fmt: skip
+    return Judges(judges["style"], judges["style_pose"], judges["action"], meta["accuracy"], seeds,
+                  float(meta["fps"]))  # fmt: skip
+
+
+def train_judge_files(index_path: Path, stats_path: Path, out_dir: Path, cfg: Mapping | None, fps: float,
+                      threads: int | None = 1, log: Callable[[str], None] = print) -> Path:  # fmt: skip
+    """The workflow's judges stage: the windows of every split of the shards, judges trained into ``out_dir``.
+    ``cfg``: the ``evaluate`` config section (its ``classifier_*`` and ``judge_seeds`` keys are used);
+    ``threads``: torch CPU threads (None keeps torch's setting)."""
+    ecfg = config.merge(config.preset_file("evaluate"), dict(cfg or {}), "evaluate", "evaluate config")
+    windows = {split: load_windows(Path(index_path), split) for split in SPLITS}
+    mean, std = load_stats(Path(stats_path))
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    with torch_threads(threads):
+        train_judges(windows, mean, std, ecfg, Path(out_dir), log, fps)
+    return Path(out_dir)

@@ -257,6 +257,10 @@ class ExtraTable:
     note: str = ""
 
 
+def _seeds_text(seeds: Sequence[int] | None) -> str:
+    return f"; an ensemble of {len(seeds)} classifiers, seeds {', '.join(map(str, seeds))}" if seeds else ""
+
+
 def accuracy_lines(summary: EvaluationSummary) -> tuple[list[str], list[str]]:
     """Markdown lines about the classifiers, and the warnings to show loudly."""
     lines, warnings = [], []
@@ -266,7 +270,8 @@ def accuracy_lines(summary: EvaluationSummary) -> tuple[list[str], list[str]]:
             warnings.append(f"the {label} classifier could not be tested (no real test windows)")
             continue
         lines.append(f"- {label} classifier: **{acc['accuracy']:.1%}** window accuracy, {acc['balanced_accuracy']:.1%} "
-                     f"balanced, on {acc['n']} real test windows ({len(acc['classes'])} classes)")  # fmt: skip
+                     f"balanced, on {acc['n']} real test windows ({len(acc['classes'])} classes"
+                     f"{_seeds_text(acc.get('seeds'))})")  # fmt: skip
         if acc["no_test_windows"]:
             lines.append(f"  - no test windows for: {', '.join(acc['no_test_windows'])} (accuracy unknown there)")
     style = summary.accuracy.get("style", {})

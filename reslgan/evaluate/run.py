@@ -39,7 +39,7 @@ from reslgan.atomic import write_text
 from reslgan.clips import Clip
 from reslgan.evaluate import aggregate, figures, metrics
 from reslgan.evaluate.goals import load_goals
-from reslgan.evaluate.judges import train_judges
+from reslgan.evaluate.judges import Judges, load_judges, train_judges
 from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_references
 from reslgan.evaluate.report import EvaluationSummary, MotionSample, csv_text, summary_markdown, write_report
 from reslgan.evaluate.report import verdict_method as report_method
@@ -86,6 +86,7 @@ def evaluate(
     progress: bool = True,
     threads: int | None = 1,
     named: Mapping[str, Path] | None = None,
+    judges_dir: Path | None = None,
 ) -> Path:
     """Run the whole evaluation (see the module docstring) and return ``out_dir``.
 
@@ -93,6 +94,8 @@ def evaluate(
     config section; ``full_config`` (the whole workflow config) is only shown in the report; ``threads``:
     torch CPU threads (the rule's; 1 is fastest for these small nets on a shared machine). ``named``: more model
     files, each measured as the method of its key (the few-shot target's added-style models), beside the variants.
+    ``judges_dir``: judges trained beforehand (``judges.train_judge_files``, the workflow's ``judges`` rule) to load
+    instead of training them into ``out_dir/classifiers``; they must be cut at the models' frame rate.
     """
     named = dict(named or {})
     clash = sorted(set(named) & set(all_methods()))
@@ -102,7 +105,7 @@ def evaluate(
     with torch_threads(threads):
         stores = [Path(p) for p in clip_store_paths]
         return _Evaluation(Path(index_path), Path(stats_path), stores, models, Path(refine_path), Path(out_dir), ecfg,
-                           seed, full_config, progress, named).run()  # fmt: skip
+                           seed, full_config, progress, named, judges_dir).run()  # fmt: skip
 
 
 class _Evaluation:
@@ -110,7 +113,9 @@ class _Evaluation:
 
     def __init__(self, index_path: Path, stats_path: Path, stores: list[Path], models: Mapping[str, Path],
                  refine_path: Path, out_dir: Path, ecfg: dict, seed: int, full_config: Mapping | None,
-                 progress: bool, named: Mapping[str, Path] | None = None) -> None:  # fmt: skip
+                 progress: bool, named: Mapping[str, Path] | None = None,
+                 judges_dir: Path | None = None) -> None:  # fmt: skip
+        self.judges_dir = None if judges_dir is None else Path(judges_dir)
         self.index_path, self.stats_path, self.stores, self.model_paths = index_path, stats_path, stores, models
         self.named = dict(named or {})
         self.refine_path, self.out_dir, self.ecfg, self.seed = refine_path, out_dir, ecfg, seed
@@ -140,7 +145,7 @@ class _Evaluation:
 
         windows = {split: load_windows(self.index_path, split) for split in SPLITS}
         mean, std = load_stats(self.stats_path)
-        judges = train_judges(windows, mean, std, ecfg, self.seed, out_dir, self.log, self.fps)
+        judges = self._judges(windows, mean, std)
         self.notes += [f"style {s!r} has no train windows: the style classifier cannot recognise it (its SRA is 0)"
                        for s in [self.neutral, *self.styles] if s not in judges.style.classes]  # fmt: skip
         self.refine = load_refine(self.refine_path)
@@ -224,6 +229,17 @@ class _Evaluation:
             missing = [s for s in self.styles if s not in model.styles]
             if missing:
                 self.notes.append(f"{m}: the model does not know style(s) {missing}; those rows are absent")
+
+    def _judges(self, windows: Mapping, mean: np.ndarray, std: np.ndarray) -> Judges:
+        """The judges from ``judges_dir``, or trained now into ``classifiers/`` (seeds ``evaluate.judge_seeds``)."""
+        if self.judges_dir is None:
+            return train_judges(windows, mean, std, self.ecfg, self.out_dir / "classifiers", self.log, self.fps)
+        judges = load_judges(self.judges_dir)
+        if abs(judges.fps - self.fps) > 1e-6 * self.fps:
+            raise ValueError(f"{self.judges_dir}: the judges were trained at {judges.fps:g} fps but the models run at "
+                             f"{self.fps:g} fps")  # fmt: skip
+        self.notes.append(f"judges loaded from {self.judges_dir} (seeds {judges.seeds})")
+        return judges
 
     def _mean_offsets(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
         """The ``offset`` baseline's per-style pose offsets (63,) in metres: plain means over train walks and turns."""

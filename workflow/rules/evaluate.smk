@@ -5,6 +5,28 @@
 # edit elsewhere (download, resources, ...) does not rerun the evaluation.
 SHOWN_CONFIG = {k: config.get(k) for k in ("seed", "fps", "source", "styles", "windows", "split", "train", "evaluate")}
 
+# What the judges depend on: the evaluate keys that shape them (classifier_*, judge_seeds) and the frame rate.
+JUDGE_CONFIG = {k: v for k, v in config["evaluate"].items() if k.startswith("classifier_") or k == "judge_seeds"}
+
+
+rule judges:
+    """The style, pose-only style and action judges, trained once on the shards' real windows: every evaluation
+    (each training seed, the few-shot target) is graded by the same judges."""
+    input:
+        shards=data_path("shards"),
+    output:
+        directory(results_path("judges")),
+    params:
+        cfg=JUDGE_CONFIG,
+        fps=config["fps"],
+    threads: 1
+    log:
+        results_path("logs/judges.log"),
+    benchmark:
+        results_path("benchmarks/judges.tsv")
+    script:
+        "../scripts/train_judges.py"
+
 
 rule evaluate:
     """Compare reslgan, its ablations, identity and the Gram baseline on the same test clips."""
@@ -14,6 +36,7 @@ rule evaluate:
         refine=results_path("models/refine.pt"),
         models=expand(results_path("models/gan_{variant}.npz"), variant=VARIANTS),
         rejects=data_path("rejects.tsv"),
+        judges=results_path("judges"),
     output:
         report(
             directory(results_path("eval")),
@@ -42,6 +65,7 @@ use rule evaluate as evaluate_seed with:
         refine=results_path("seeds/{seed}/models/refine.pt"),
         models=expand(results_path("seeds/{{seed}}/models/gan_{variant}.npz"), variant=VARIANTS),
         rejects=data_path("rejects.tsv"),
+        judges=results_path("judges"),
     output:
         directory(results_path("seeds/{seed}/eval")),
     params:

@@ -79,6 +79,7 @@ rule evaluate_fewshot:
         stores=expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES),
         refine=results_path("models/refine.pt"),
         trained_in=results_path("models/gan_full.npz"),
+        judges=results_path("judges"),
         added=expand(results_path("fewshot/{{style}}/models/{name}.npz"), name=FEWSHOT_ADDED),
     output:
         directory(results_path("fewshot/{style}/eval")),

@@ -430,6 +430,11 @@ properties:
         type: boolean
       gram_max_clips:
         type: integer
+      judge_seeds:
+        type: array
+        items:
+          type: integer
+        minItems: 1
       classifier_epochs:
         type: integer
       classifier_steps_per_epoch:

@@ -11,4 +11,5 @@ with log_to(snakemake.log[0]):  # noqa: F821
         dict(zip(snakemake.params.variants, snakemake.input.models, strict=True)),  # noqa: F821
         snakemake.input.refine, snakemake.output[0], snakemake.params.cfg,  # noqa: F821
         seed=snakemake.params.seed, full_config=snakemake.params.config, threads=snakemake.threads,  # noqa: F821
+        judges_dir=snakemake.input.judges,  # noqa: F821
     )

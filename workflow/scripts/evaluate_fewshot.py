@@ -10,5 +10,6 @@ with log_to(snakemake.log[0]):  # noqa: F821
         shards / "index.parquet", shards / "stats.npz", list(snakemake.input.stores),  # noqa: F821
         {"full": snakemake.input.trained_in}, snakemake.input.refine, snakemake.output[0],  # noqa: F821
         snakemake.params.cfg, seed=snakemake.params.seed, threads=snakemake.threads,  # noqa: F821
+        judges_dir=snakemake.input.judges,  # noqa: F821
         named=dict(zip(snakemake.params.names, snakemake.input.added, strict=True)),  # noqa: F821
     )
