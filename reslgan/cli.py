@@ -160,16 +160,23 @@ def _cmd_add_style(args: argparse.Namespace) -> int:
 
 def _cmd_judge(args: argparse.Namespace) -> int:
     from reslgan import features, retarget
-    from reslgan.evaluate.classifiers import load_classifier
+    from reslgan.evaluate.classifiers import Ensemble, load_classifier
+    from reslgan.evaluate.judges import load_judges
 
-    clf = load_classifier(Path(args.classifier))
-    fps = float(clf.meta.get("fps", 60.0))
-    print(f"{args.classifier}: {clf.label} classifier ({clf.meta.get('channels', 'all')} channels) over "
-          f"{', '.join(clf.classes)}, {clf.window}-frame windows at {fps:g} fps")  # fmt: skip
+    if bool(args.classifier) == bool(args.judges):
+        raise ValueError("give --classifier FILE (one or more times) or --judges DIR, not both or neither")
+    if args.judges:
+        judge, source = getattr(load_judges(Path(args.judges)), args.kind), f"{args.judges} ({args.kind})"
+    else:
+        judge, source = Ensemble([load_classifier(Path(c)) for c in args.classifier]), ", ".join(args.classifier)
+    first = judge.members[0]
+    fps = float(first.meta.get("fps", 60.0))
+    print(f"{source}: {judge.label} judge of {len(judge.members)} classifier(s) ({first.meta.get('channels', 'all')} "
+          f"channels) over {', '.join(judge.classes)}, {first.window}-frame windows at {fps:g} fps")  # fmt: skip
     for path in args.files:
         target = retarget.load_canonical(path, args.skeleton, fps)
-        name, probs = clf.predict_clip(features.encode(target.positions, fps))
-        top = sorted(zip(clf.classes, probs, strict=True), key=lambda cp: -cp[1])[:3]
+        name, probs = judge.predict_clip(features.encode(target.positions, fps))
+        top = sorted(zip(judge.classes, probs, strict=True), key=lambda cp: -cp[1])[:3]
         print(f"{path}\t{name}\t" + "  ".join(f"{c} {p:.2f}" for c, p in top))
     return 0
 
@@ -247,11 +254,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_synth)
 
     p = sub.add_parser("judge", help="which style (or action) a trained judge reads in BVH files",
-                       description="Classify BVH files with a judge the evaluation trained and saved "
-                       "(results/eval/classifiers/style.pt, style_pose.pt or action.pt): the predicted class and "
-                       "the three most likely classes with their probabilities, one line per file.")
+                       description="Classify BVH files with the judges the evaluation grades by (the workflow's "
+                       "results/judges/, an ensemble of classifiers per judge) or with classifier files: the "
+                       "predicted class and the three most likely classes with their mean probabilities, one line "
+                       "per file.")
     p.add_argument("files", nargs="+", metavar="FILE", help="BVH file(s), e.g. stylize outputs")
-    p.add_argument("--classifier", required=True, help="a classifier file under results/eval/classifiers/")
+    p.add_argument("--judges", help="a judges folder (results/judges/, or an evaluation's classifiers/)")
+    p.add_argument("--kind", default="style", choices=("style", "style_pose", "action"),
+                   help="which judge of --judges (default: style)")
+    p.add_argument("--classifier", action="append", default=[],
+                   help="a classifier file (repeat it to judge by several together)")
     _skeleton_option(p)
     p.set_defaults(func=_cmd_judge)
 

@@ -192,7 +192,7 @@ def test_evaluate_tables_per_style_strength_and_pace(evaluated: Path) -> None:
 
 
 def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
-    from reslgan.cli import main
+    from reslgan.cli import EXIT_BAD_INPUT, main
 
     pose = load_classifier(evaluated / "classifiers" / "style_pose.pt")
     assert pose.model.channels == "pose" and pose.meta["fps"] == FPS and pose.classes == ["neutral", "tired", "zombie"]
@@ -200,6 +200,15 @@ def test_saved_judges_load_and_judge_files(evaluated: Path, capsys) -> None:
     assert main(["judge", "--classifier", str(evaluated / "classifiers" / "style.pt"), str(sample)]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1].split("\t")
     assert line[0] == str(sample) and line[1] in ("neutral", "tired", "zombie") and len(line[2].split()) == 6
+    # the evaluation's judge: the ensemble of its seeds, the same verdict as its metrics row for this input
+    assert main(["judge", "--judges", str(evaluated / "classifiers"), "--kind", "style_pose", str(sample)]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert "style judge of 3 classifier(s) (pose channels)" in out[0]
+    members = [str(evaluated / "classifiers" / f) for f in ("style_pose.pt", "style_pose-1.pt", "style_pose-2.pt")]
+    assert main(["judge", *(a for m in members for a in ("--classifier", m)), str(sample)]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == out[-1]  # the folder's judge is its three files
+    assert main(["judge", str(sample)]) == EXIT_BAD_INPUT  # neither --judges nor --classifier: one clear error
+    assert "give --classifier FILE" in capsys.readouterr().err
 
 
 def test_evaluate_loads_judges_trained_beforehand(evaluated: Path, tmp_path: Path) -> None:

@@ -14,6 +14,7 @@ seed, and ``judges.json`` (seeds, frame rate, each ensemble's accuracy on the re
 from __future__ import annotations
 
 import json
+import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -116,8 +117,12 @@ def load_judges(folder: Path) -> Judges:
                   float(meta["fps"]))  # fmt: skip
 
 
+def _log_stderr(msg: str) -> None:
+    print(f"[reslgan] {msg}", file=sys.stderr, flush=True)
+
+
 def train_judge_files(index_path: Path, stats_path: Path, out_dir: Path, cfg: Mapping | None, fps: float,
-                      threads: int | None = 1, log: Callable[[str], None] = print) -> Path:  # fmt: skip
+                      threads: int | None = 1, log: Callable[[str], None] | None = None) -> Path:  # fmt: skip
     """The workflow's judges stage: the windows of every split of the shards, judges trained into ``out_dir``.
     ``cfg``: the ``evaluate`` config section (its ``classifier_*`` and ``judge_seeds`` keys are used);
     ``threads``: torch CPU threads (None keeps torch's setting)."""
@@ -126,5 +131,5 @@ def train_judge_files(index_path: Path, stats_path: Path, out_dir: Path, cfg: Ma
     mean, std = load_stats(Path(stats_path))
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     with torch_threads(threads):
-        train_judges(windows, mean, std, ecfg, Path(out_dir), log, fps)
+        train_judges(windows, mean, std, ecfg, Path(out_dir), log or _log_stderr, fps)
     return Path(out_dir)
