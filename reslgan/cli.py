@@ -150,7 +150,7 @@ def _cmd_add_style(args: argparse.Namespace) -> int:
     from reslgan.train.add_style import add_style
 
     result = add_style(args.model, args.name, args.clips, args.output, steps=args.steps, seed=args.seed, lr=args.lr,
-                       skeleton=args.skeleton, action=args.action, replace=args.replace,
+                       posture_lr=args.posture_lr, skeleton=args.skeleton, action=args.action, replace=args.replace,
                        threads=args.threads)  # fmt: skip
     for note in result.clips.skipped:
         print(f"warning: {note}", file=sys.stderr)
@@ -296,7 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--list-styles", action="store_true", help="print the styles the model knows and exit")
     p.set_defaults(func=_cmd_stylize)
 
-    from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS  # torch-free: the parser must not import torch
+    # torch-free: the parser must not import torch
+    from reslgan.train import ADD_STYLE_LR, ADD_STYLE_POSTURE_LR, ADD_STYLE_STEPS
 
     p = sub.add_parser("add-style", help="teach a trained model a new style from a few clips (no retraining)",
                        description="Learn a new style from a few BVH clips of it (any supported skeleton; at least "
@@ -313,6 +314,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=ADD_STYLE_STEPS, help="adaptation steps (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0): the same seed gives the same file")
     p.add_argument("--lr", type=float, default=ADD_STYLE_LR, help="RMSprop learning rate (default %(default)s)")
+    p.add_argument("--posture-lr", type=float, default=ADD_STYLE_POSTURE_LR,
+                   help="learning rate of the new style's posture row (default %(default)s: kept at the clips' mean "
+                   "pose offset from neutral at the same speed, which did better on val than learning it)")
     _skeleton_option(p)
     p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
                    "style's --pace style)")  # fmt: skip

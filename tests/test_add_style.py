@@ -91,6 +91,30 @@ def test_same_seed_same_weights(tiny_model: Path, shared_mocap: Path, tmp_path: 
     assert all(np.array_equal(a[k], b[k]) for k in a)
 
 
+def test_posture_row_stays_at_the_clips_offset_unless_learnt(tiny_model: Path, shared_mocap: Path, tmp_path: Path,
+                                                              torch_one_thread) -> None:  # fmt: skip
+    """By default the new posture row is the clips' offset and only the embedding learns; --posture-lr learns it."""
+    from reslgan.train.add_style import add_style
+
+    clip = [shared_mocap / BANDAI2.format(1)]
+    rows = {}
+    for name, posture_lr in (("fixed", 0.0), ("learnt", 1e-2)):
+        add_style(tiny_model, "youthful", clip, tmp_path / f"{name}.npz", steps=4, seed=1, posture_lr=posture_lr,
+                  progress=False)  # fmt: skip
+        record, gen, _ = load_model_file(tmp_path / f"{name}.npz")
+        i = record.styles.index("youthful")
+        rows[name] = (gen["posture_prior"][i], gen["style_embedding.weight"][i])
+        assert record.extra["added_styles"]["youthful"]["posture_lr"] == posture_lr
+    # the same start (the clips' offset, seed 1): the fixed row is that start, the learnt one moved from it
+    init = add_style(tiny_model, "youthful", clip, tmp_path / "zero.npz", steps=1, seed=1, progress=False)
+    start = load_model_file(tmp_path / "zero.npz")[1]["posture_prior"][-1]
+    np.testing.assert_array_equal(rows["fixed"][0], start)
+    assert np.abs(rows["fixed"][0]).max() > 0.01 and np.abs(rows["learnt"][0] - start).max() > 1e-3
+    assert not np.array_equal(rows["fixed"][1], rows["learnt"][1]) and init.steps == 1
+    with pytest.raises(ValueError, match="--posture-lr must be >= 0"):
+        add_style(tiny_model, "youthful", clip, tmp_path / "bad.npz", steps=1, posture_lr=-1.0, progress=False)
+
+
 def _short_clip(source: Path, frames: int, out: Path) -> Path:
     motion = bvh.read(source)
     from dataclasses import replace

@@ -20,6 +20,8 @@ PRESET_NAMES = config.PRESET_NAMES
 #: ``reslgan add-style`` defaults (``reslgan.train.add_style``; here so the CLI's parser needs no torch).
 ADD_STYLE_STEPS = 300
 ADD_STYLE_LR = 1e-2
+#: add-style's learning rate of the new posture row: 0 keeps it at the clips' offset (reslgan.train.add_style)
+ADD_STYLE_POSTURE_LR = 0.0
 
 
 class TrainingDivergedError(RuntimeError):

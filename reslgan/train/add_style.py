@@ -5,8 +5,13 @@ input) and its posture prior (added to its output); D by one, its projection row
 of each, learnt here; every shared weight and every known style's rows are frozen and written back bit for bit,
 so a known style's output cannot change (a test holds it), and a few clips cannot overfit millions of weights.
 
-- G's posture row starts at the clips' mean pose offset from the model's neutral windows moving at the same speed
-  (``reslgan.posture``, as in training); its embedding and D's row start at the mean of the known styles' rows.
+- G's posture row is the clips' mean pose offset from the model's neutral windows moving at the same speed
+  (``reslgan.posture``, as in training), and stays there by default (``posture_lr`` 0); its embedding and D's row
+  start at the mean of the known styles' rows and are learnt. Why fixed: learnt at the embedding's rate, the
+  posture row drifted from the clips' offset (cosine 0.98 to the style's offset over all its train clips) to
+  0.79-0.89 and grew by half; on the val split (3 clips, 3 draws, docs/results.md) a fixed row raised feminine's
+  pose-only SRA from 0.11 / 0.89 / 1.00 to 1.00 / 1.00 / 1.00 and lowered youthful's from 0.89 ×3 to
+  0.67 / 0.78 / 0.89: better on the mean and on the worse style. ``posture_lr`` > 0 learns it too.
 - The real windows are the clips' windows, each neutral input paired with the clips' windows whose root moves
   most like it (``gan.pairing: speed``), and the neutral inputs are the model file's neutral windows of the clips'
   kind of motion (``--action``: walks and turns for a walk); a walk's offset from a neutral jump is not a style.
@@ -48,7 +53,7 @@ from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, to
 from reslgan.models.record import Adaptation, ModelRecord, load_adaptable, save_model
 from reslgan.pace import action_group, style_paces
 from reslgan.posture import nearest_in_pool, root_descriptors, window_posture_offsets
-from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS
+from reslgan.train import ADD_STYLE_LR, ADD_STYLE_POSTURE_LR, ADD_STYLE_STEPS
 from reslgan.windows import window_starts
 
 #: Windows of the new clips start every window / CLIP_HOPS frames (denser than the data stage: few clips).
@@ -182,11 +187,12 @@ def _posture_reached(out: torch.Tensor, x: torch.Tensor, offset: np.ndarray) -> 
 def add_style(
     model_path: str | Path, name: str, clips: Sequence[str | Path], out_path: str | Path, *,
     steps: int = ADD_STYLE_STEPS, seed: int = 0, lr: float = ADD_STYLE_LR, batch_size: int | None = None,
-    skeleton: str | Path | dict = "auto",
+    posture_lr: float = ADD_STYLE_POSTURE_LR, skeleton: str | Path | dict = "auto",
     action: str = "walk", replace: bool = False, progress: bool = True, threads: int | None = None,
 ) -> AddStyleResult:  # fmt: skip
     """Write ``out_path``: the model of ``model_path`` with style ``name`` learnt from ``clips`` (module docstring).
 
+    ``posture_lr``: the learning rate of the new posture row (0: fixed at the clips' offset, the module docstring).
     ``action``: what the clips show (a walk's pace becomes the style's ``--pace style``); ``replace``: relearn a
     style the model already knows (its rows only). Raises ValueError naming the file or the clip on bad input.
     """
@@ -195,6 +201,8 @@ def add_style(
         raise ValueError(f"--steps must be >= 1, got {steps}")
     if not (lr > 0):
         raise ValueError(f"--lr must be > 0, got {lr}")
+    if not (posture_lr >= 0):
+        raise ValueError(f"--posture-lr must be >= 0, got {posture_lr}")
     name = str(name).strip()
     if not name or "/" in name:
         raise ValueError(f"--name must be a non-empty style name without '/', got {name!r}")
@@ -208,11 +216,13 @@ def add_style(
     style_clips = read_style_clips(clips, record.fps, window, skeleton)
     with torch_threads(threads):
         return _adapt(model_path, out_path, record, gen, ref, adaptation, name, style_clips, steps, seed, lr,
+                      posture_lr,
                       batch_size, action, progress)  # fmt: skip
 
 
 def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref: dict, adaptation: Adaptation,
-           name: str, style_clips: StyleClips, steps: int, seed: int, lr: float, batch_size: int | None,
+           name: str, style_clips: StyleClips, steps: int, seed: int, lr: float, posture_lr: float,
+           batch_size: int | None,
            action: str, progress: bool) -> AddStyleResult:  # fmt: skip
     t0 = time.perf_counter()
     torch.manual_seed(seed)
@@ -244,7 +254,9 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     kind = str(gc.get("adversarial", "wgan-gp"))
     gp_weight, drift = float(gc.get("gp_weight", 10.0)), float(gc.get("drift_weight", 1e-3))
     alpha = float(gc.get("rmsprop_alpha", 0.99))
-    opt_g = torch.optim.RMSprop([net.g_embedding, net.g_prior], lr=lr, alpha=alpha)
+    groups = [{"params": [net.g_embedding]}] + ([{"params": [net.g_prior], "lr": posture_lr}] if posture_lr > 0 else [])
+    net.g_prior.requires_grad_(posture_lr > 0)
+    opt_g = torch.optim.RMSprop(groups, lr=lr, alpha=alpha)
     opt_d = torch.optim.RMSprop([net.d_row], lr=lr, alpha=alpha)
     b = min(int(batch_size or gc.get("batch_size", 32)), len(neutral))
     probe = torch.from_numpy(neutral[rng.choice(len(neutral), min(64, len(neutral)), replace=False)])
@@ -319,6 +331,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
                        [name])[name]  # fmt: skip
     added = dict(record.extra.get("added_styles", {}))
     added[name] = {"clips": style_clips.files, "windows": int(len(real)), "steps": steps, "seed": seed, "lr": lr,
+                   "posture_lr": posture_lr,
                    "batch_size": b, "action": action, "base_model": str(model_path),
                    "base_model_sha256": _sha256(model_path), "seconds": seconds, "margin": [margin0, margin1],
                    "posture_reached": [posture0, posture1]}  # fmt: skip
