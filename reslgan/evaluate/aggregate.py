@@ -221,7 +221,7 @@ def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_
               **{k: _with_interval(r[k], r[f"{k}_ci95"]) for k in HEADLINE_COLUMNS[3:]}} for r in rows]  # fmt: skip
     text = [f"# Headline over training seeds {', '.join(str(s) for s in seeds)}", "",
             "Mean ± half-width of the 95 % t-interval over the seeds' evaluations (same data split, same inputs; "
-            "each seed retrains the refine net and every GAN variant).", "",
+            "each seed retrains the refine net and every GAN variant; the same judges grade every seed).", "",
             markdown_table(shown, ["method", "group", "seeds", *HEADLINE_COLUMNS[3:]]),
             *verdict_markdown({(r["method"], r["group"]): r for r in rows}, [r["method"] for r in rows],
                               "means over the seeds")]  # fmt: skip
