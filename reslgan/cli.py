@@ -316,7 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, default=ADD_STYLE_LR, help="RMSprop learning rate (default %(default)s)")
     p.add_argument("--posture-lr", type=float, default=ADD_STYLE_POSTURE_LR,
                    help="learning rate of the new style's posture row (default %(default)s: kept at the clips' mean "
-                   "pose offset from neutral at the same speed, which did better on val than learning it)")
+                   "pose offset from neutral at the same speed, best for a style that is mostly a posture, e.g. "
+                   "feminine; 0.01 did better for one that is mostly in how the body moves, e.g. youthful)")
     _skeleton_option(p)
     p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
                    "style's --pace style)")  # fmt: skip
