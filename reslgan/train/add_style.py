@@ -216,14 +216,12 @@ def add_style(
     style_clips = read_style_clips(clips, record.fps, window, skeleton)
     with torch_threads(threads):
         return _adapt(model_path, out_path, record, gen, ref, adaptation, name, style_clips, steps, seed, lr,
-                      posture_lr,
-                      batch_size, action, progress)  # fmt: skip
+                      posture_lr, batch_size, action, progress)  # fmt: skip
 
 
 def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref: dict, adaptation: Adaptation,
            name: str, style_clips: StyleClips, steps: int, seed: int, lr: float, posture_lr: float,
-           batch_size: int | None,
-           action: str, progress: bool) -> AddStyleResult:  # fmt: skip
+           batch_size: int | None, action: str, progress: bool) -> AddStyleResult:  # fmt: skip
     t0 = time.perf_counter()
     torch.manual_seed(seed)
     rng = np.random.default_rng([seed, 15])
