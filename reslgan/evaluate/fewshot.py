@@ -40,17 +40,19 @@ def choose_clips(index_path: Path, style: str, n: int, seed: int) -> list[Path]:
 
 
 def add_from_split(index_path: Path, model_path: Path, style: str, n_clips: int, out_path: Path, record_path: Path,
-                   steps: int | None = None, seed: int = 0, threads: int | None = None) -> Path:  # fmt: skip
+                   steps: int | None = None, seed: int = 0, threads: int | None = None,
+                   lr: float | None = None) -> Path:  # fmt: skip
     """``add_style`` of ``style`` from ``n_clips`` train clips into ``model_path``; ``record_path`` (JSON) gets the
-    clips, the wall and CPU seconds and the model's own scores."""
-    from reslgan.train import ADD_STYLE_STEPS
+    clips, the wall and CPU seconds and the model's own scores. ``steps`` / ``lr`` None: add-style's defaults."""
+    from reslgan.train import ADD_STYLE_LR, ADD_STYLE_STEPS
     from reslgan.train.add_style import add_style
 
     clips = choose_clips(index_path, style, n_clips, seed)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     result = add_style(model_path, style, clips, out_path, steps=steps or ADD_STYLE_STEPS, seed=seed,
-                       threads=threads)  # fmt: skip
-    record = {"style": style, "clips": n_clips, "seed": seed, "files": result.clips.files,
+                       lr=ADD_STYLE_LR if lr is None else lr, threads=threads)  # fmt: skip
+    record = {"style": style, "clips": n_clips, "seed": seed, "lr": ADD_STYLE_LR if lr is None else lr,
+              "files": result.clips.files,
               "seconds_of_motion": result.clips.seconds, "windows": len(result.clips.windows),
               "steps": result.steps, "wall_s": time.perf_counter() - wall0,
               "cpu_s": time.process_time() - cpu0, "threads": threads,
