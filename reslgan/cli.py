@@ -313,11 +313,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="the new model file (.npz)")
     p.add_argument("--steps", type=int, default=ADD_STYLE_STEPS, help="adaptation steps (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0): the same seed gives the same file")
-    p.add_argument("--lr", type=float, default=ADD_STYLE_LR, help="RMSprop learning rate (default %(default)s)")
+    p.add_argument("--lr", type=float, default=ADD_STYLE_LR,
+                   help="RMSprop learning rate of the new style's embedding and D's row (default %(default)s)")
     p.add_argument("--posture-lr", type=float, default=ADD_STYLE_POSTURE_LR,
                    help="learning rate of the new style's posture row (default %(default)s: kept at the clips' mean "
-                   "pose offset from neutral at the same speed, best for a style that is mostly a posture, e.g. "
-                   "feminine; 0.01 did better for one that is mostly in how the body moves, e.g. youthful)")
+                   "pose offset from neutral at the same speed; with the default --lr this matched or beat a learnt "
+                   "row for feminine and youthful on the val split; > 0 learns it too, e.g. 0.01)")
     _skeleton_option(p)
     p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
                    "style's --pace style)")  # fmt: skip

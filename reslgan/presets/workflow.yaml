@@ -116,6 +116,7 @@ fewshot:
   styles: !spec {default: [youthful, feminine], items: {type: string}, minItems: 1}
   clips: !spec {default: [1, 3, 10], items: {type: integer, minimum: 1}, minItems: 1}
   steps: !spec {default: null, type: ["null", integer], minimum: 1}  # add-style steps (null: its default)
+  lr: !spec {default: null, type: ["null", number], exclusiveMinimum: 0}  # add-style --lr (null: its default)
   seed: !spec {default: 0, minimum: 0}
   draws: !spec {default: 3, minimum: 1}  # draws of clips per count (clip order and add-style seed: seed + draw); the table gives each and their mean
   evaluate: !spec {default: {strengths: [1.0], pace_table: false, sample_gif_styles: 0}, type: object}  # over the `evaluate` section

@@ -19,7 +19,8 @@ from reslgan import config
 PRESET_NAMES = config.PRESET_NAMES
 #: ``reslgan add-style`` defaults (``reslgan.train.add_style``; here so the CLI's parser needs no torch).
 ADD_STYLE_STEPS = 300
-ADD_STYLE_LR = 1e-2
+#: the embedding's (and D's row's) rate: 2e-2 beat 1e-2 for youthful on val, then on test (docs/results.md)
+ADD_STYLE_LR = 2e-2
 #: add-style's learning rate of the new posture row: 0 keeps it at the clips' offset (reslgan.train.add_style)
 ADD_STYLE_POSTURE_LR = 0.0
 

@@ -1,6 +1,6 @@
 import os
 
-from reslgan.train import resolve_config
+from reslgan.train import ADD_STYLE_LR, resolve_config
 
 # Paths and helpers shared by every rule file.
 DATA = config["data_dir"]
@@ -39,6 +39,8 @@ GAN_CFG = train_sections("generator", "discriminator", "gan", "inference")
 FEWSHOT = config["fewshot"]
 FEWSHOT_STYLES = [str(s) for s in FEWSHOT["styles"]]
 FEWSHOT_CLIPS = [int(n) for n in FEWSHOT["clips"]]
+# the rate itself, not null, is the rule's param: a new default reruns add-style
+FEWSHOT_LR = float(FEWSHOT["lr"] or ADD_STYLE_LR)
 # one added model per clip count and draw of clips: added_N (draw 0), added_N_dK (draw K: clip order seed + K)
 FEWSHOT_ADDED = [f"added_{n}" + (f"_d{k}" if k else "") for n in FEWSHOT_CLIPS for k in range(int(FEWSHOT["draws"]))]
 

@@ -50,6 +50,7 @@ rule add_style_fewshot:
     params:
         steps=FEWSHOT["steps"],
         seed=FEWSHOT["seed"],
+        lr=FEWSHOT_LR,
     threads: 1
     log:
         results_path("fewshot/{style}/logs/add_style_{clips}.log"),
@@ -66,6 +67,7 @@ use rule add_style_fewshot as add_style_fewshot_draw with:
     params:
         steps=FEWSHOT["steps"],
         seed=lambda wildcards: FEWSHOT["seed"] + int(wildcards.draw),
+        lr=FEWSHOT_LR,
     log:
         results_path("fewshot/{style}/logs/add_style_{clips}_d{draw}.log"),
     benchmark:

@@ -497,6 +497,11 @@ properties:
         - 'null'
         - integer
         minimum: 1
+      lr:
+        type:
+        - 'null'
+        - number
+        exclusiveMinimum: 0
       seed:
         type: integer
         minimum: 0

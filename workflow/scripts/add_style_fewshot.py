@@ -10,4 +10,5 @@ with log_to(snakemake.log[0]):  # noqa: F821
         shards / "index.parquet", Path(snakemake.input.model), snakemake.wildcards.style,  # noqa: F821
         int(snakemake.wildcards.clips), Path(snakemake.output.model), Path(snakemake.output.record),  # noqa: F821
         steps=snakemake.params.steps, seed=snakemake.params.seed, threads=snakemake.threads,  # noqa: F821
+        lr=snakemake.params.lr,  # noqa: F821
     )
