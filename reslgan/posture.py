@@ -98,3 +98,26 @@ def window_posture_offsets(
         use = walks if np.any(walks & (styles == style)) else walks | (styles == style)
         out[s] = posture_offsets(means[use], descriptors[use], styles[use], neutral, [style], mode, k)[0]
     return out
+
+
+def performer_offsets(windows: np.ndarray, clips: np.ndarray, k: int = 16, raw: np.ndarray | None = None,
+                      ) -> np.ndarray:  # fmt: skip
+    """Each clip's own posture: the mean over its windows (N, W, 66) of the window's mean pose minus that of the
+    ``k`` windows of other clips whose root moves most alike (C, 63), one row per clip in sorted order.
+
+    Why: a performer stands and walks in their own way (the CMU walks of the shared data sit 5-7 cm per joint from
+    the Bandai-2 walks at the same speed, these 1-2 cm); adding another clip's offset to a training input
+    (``gan.input_posture_jitter``) shows G such postures, which the neutral train windows alone barely do.
+    """
+    windows, clips = np.asarray(windows), np.asarray(clips).astype(str)
+    means = windows[..., :N_POSE].mean(1)
+    desc = root_descriptors(windows if raw is None else raw)
+    names = np.unique(clips)
+    out = np.zeros((len(names), N_POSE))
+    for c, name in enumerate(names):
+        own, other = np.flatnonzero(clips == name), np.flatnonzero(clips != name)
+        if not len(other):
+            continue
+        near = other[nearest_in_pool(desc[own], desc[other], min(k, len(other)))]  # (n_own, k)
+        out[c] = (means[own] - means[near].mean(1)).mean(0)
+    return out

@@ -8,7 +8,8 @@ import torch
 
 from reslgan.features import N_POSE
 from reslgan.models import Generator, GeneratorConfig, check_strength, refine_output
-from reslgan.posture import posture_offsets, root_descriptors, window_posture_offsets
+from reslgan.posture import performer_offsets, posture_offsets, root_descriptors, window_posture_offsets
+from reslgan.train.data import GanBatches, WindowSet
 
 
 def _windows(n: int, speed: float, pose: float, w: int = 20) -> np.ndarray:
@@ -123,3 +124,69 @@ def test_the_published_generator_is_the_weight_average_of_the_steps() -> None:
     off = GanTrainer(resolve_config({"preset": "ci", "gan": {"ema_decay": 0.0}}), 2, refine, mean, std,
                      torch.device("cpu"))  # fmt: skip
     assert off.published is off.gen and "ema" not in off.state_dict()
+
+
+def test_performer_offsets_are_each_clips_posture_against_other_clips_at_its_speed() -> None:
+    """Three neutral clips, pose = 0.1 * speed (faster walks lean further): clip b stands 4 cm lower than the
+    others at any speed. Each clip's offset is its windows' mean pose minus that of its speed-nearest windows
+    of the other clips: b -4 cm; a and c +2 cm (their nearest windows are half theirs, half b's)."""
+    speeds = (0.8, 1.2)
+    a = np.concatenate([_windows(1, v, 0.1 * v) for v in speeds])
+    b = np.concatenate([_windows(1, v, 0.1 * v - 0.04) for v in speeds])
+    c = np.concatenate([_windows(1, v, 0.1 * v) for v in speeds])
+    clips = np.array(["a", "a", "b", "b", "c", "c"])
+    out = performer_offsets(np.concatenate([a, b, c]), clips, k=2)
+    assert out.shape == (3, N_POSE)
+    np.testing.assert_allclose(out[:, 0], [0.02, -0.04, 0.02], atol=1e-12)  # rows in sorted clip order
+
+
+def test_posture_jitter_shifts_inputs_and_keeps_every_other_draw() -> None:
+    """gan.input_posture_jitter: each input gets one bank row x jitter; the neutral windows, the styles and the
+    real windows drawn are those of a run without it (the shift is drawn last)."""
+    rng = np.random.default_rng(0)
+    windows = torch.from_numpy(rng.normal(size=(12, 10, 66)).astype(np.float32))
+    styles = np.array(["neutral"] * 6 + ["old"] * 3 + ["tired"] * 3)
+    data = WindowSet(windows, styles, np.zeros(66, np.float32), np.ones(66, np.float32))
+    bank = rng.normal(size=(4, N_POSE))
+    plain = GanBatches(data, "neutral", ["old", "tired"], 4, 2, seed=3)
+    shifted = GanBatches(data, "neutral", ["old", "tired"], 4, 2, seed=3, performers=bank, jitter=0.5)
+    off = GanBatches(data, "neutral", ["old", "tired"], 4, 2, seed=3, performers=bank, jitter=0.0)
+    for step in range(3):
+        p, s, o = plain.batch(step), shifted.batch(step), off.batch(step)
+        assert torch.equal(p.neutral, s.neutral) and torch.equal(p.style, s.style)
+        assert all(torch.equal(x, y) for x, y in zip(p.real, s.real, strict=True))
+        assert p.posture_shift is None and o.posture_shift is None
+        assert s.posture_shift.shape == (len(s.neutral), N_POSE)
+        rows = (s.posture_shift.numpy()[:, None, :] - (0.5 * bank).astype(np.float32)[None]).__abs__().max(-1)
+        assert np.all(rows.min(1) == 0.0)  # every shift is exactly one bank row x 0.5
+
+
+def test_trainer_gives_g_the_shifted_input_and_keeps_the_content_terms_on_the_window() -> None:
+    """With a posture shift G sees the window plus the shift on the 63 pose channels (root channels untouched),
+    and the content terms compare G's output with the window itself, not with the shifted input."""
+    from reslgan.models import RefineConfig, RefineNet
+    from reslgan.train import resolve_config
+    from reslgan.train.data import GanBatch
+    from reslgan.train.gan import GanTrainer
+
+    torch.manual_seed(0)
+    trainer = GanTrainer(resolve_config({"preset": "ci"}), 2, RefineNet(RefineConfig(channels=(8, 8))),
+                         np.zeros(66, np.float32), np.ones(66, np.float32), torch.device("cpu"))  # fmt: skip
+    seen: dict[str, torch.Tensor] = {}
+    gen_forward, recon_forward = trainer.gen.forward, trainer.recon.forward
+
+    def gen_spy(x: torch.Tensor, style: torch.Tensor) -> torch.Tensor:
+        seen["g"] = x.detach().clone()
+        return gen_forward(x, style)
+
+    def recon_spy(motion: torch.Tensor, reference: torch.Tensor, contacts: torch.Tensor | None = None) -> dict:
+        seen["recon"] = reference.detach().clone()
+        return recon_forward(motion, reference, contacts)
+
+    trainer.gen.forward, trainer.recon.forward = gen_spy, recon_spy
+    neutral, shift = torch.randn(4, 30, 66), torch.randn(4, N_POSE)
+    trainer.step(GanBatch(0, neutral, torch.tensor([0, 1, 0, 1]), [torch.randn(4, 30, 66)], torch.zeros(4, 30, 4),
+                          shift))  # fmt: skip
+    torch.testing.assert_close(seen["g"][..., :N_POSE], neutral[..., :N_POSE] + shift[:, None], rtol=0, atol=1e-6)
+    assert torch.equal(seen["g"][..., N_POSE:], neutral[..., N_POSE:])
+    assert torch.equal(seen["recon"], neutral)

@@ -43,6 +43,7 @@ gan:
   drift_weight: 1.0e-3
   pairing: !choice [speed, random]
   pairing_k: 16
+  input_posture_jitter: !spec {default: 0.0, minimum: 0}  # G's training inputs shifted by a random neutral clip's posture offset x this (0: off; docs/results.md)
   posture_from: !choice [all, walks]  # windows the posture prior is measured on: all, or walks and turns only (no val gain: docs/results.md)
   ema_decay: !spec {default: 0.995, minimum: 0, exclusiveMaximum: 1}  # the saved G is this average of its weights over steps (0: the last step's weights)
   adversarial_on: !choice [output, raw]

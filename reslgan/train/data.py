@@ -33,6 +33,7 @@ class WindowSet:
     std: np.ndarray  # (66,) float32
     contacts: torch.Tensor | None = None  # (N, W, 4) float32 0/1 foot contacts, on the training device
     actions: np.ndarray | None = None  # (N,) str action labels
+    clips: np.ndarray | None = None  # (N,) str clip names (which windows share a performer and a take)
 
     @property
     def n(self) -> int:
@@ -54,11 +55,13 @@ def load_window_set(index_path: Path, stats_path: Path, split: str, device: torc
         raise ValueError(f"{index_path}: windows have {windows.shape[-1]} features, {stats_path} has {mean.shape[0]}")
     styles = np.asarray(columns.get("style", np.zeros(len(windows))), dtype=str)
     actions = np.asarray(columns.get("action", np.full(len(windows), "")), dtype=str)
+    clips = np.asarray(columns.get("clip", np.full(len(windows), "")), dtype=str)
     keep = ~np.isin(styles, list(exclude))
-    windows, contacts, styles, actions = windows[keep], contacts[keep], styles[keep], actions[keep]
+    windows, contacts, styles = windows[keep], contacts[keep], styles[keep]
+    actions, clips = actions[keep], clips[keep]
     norm = (windows - mean) / std if windows.shape[0] else windows
-    return WindowSet(torch.from_numpy(np.ascontiguousarray(norm, np.float32)).to(device), styles, mean, std,
-                     torch.from_numpy(np.ascontiguousarray(contacts, np.float32)).to(device), actions)  # fmt: skip
+    as_tensor = lambda a: torch.from_numpy(np.ascontiguousarray(a, np.float32)).to(device)  # noqa: E731
+    return WindowSet(as_tensor(norm), styles, mean, std, as_tensor(contacts), actions, clips)
 
 
 def epoch_permutation(seed: int, epoch: int, n: int, stream: int) -> np.ndarray:
@@ -93,6 +96,7 @@ class GanBatch:
     style: torch.Tensor  # (B,) long target style ids
     real: list[torch.Tensor]  # d_steps x (B, W, 66): real windows of the matching styles, one set per D update
     contacts: torch.Tensor | None = None  # (B, W, 4) foot contacts of the inputs
+    posture_shift: torch.Tensor | None = None  # (B, 63) another performer's posture offset added to G's input
 
 
 #: How real windows are drawn for D: ``random`` (any window of the style, the paper) or ``speed`` (among the
@@ -120,11 +124,13 @@ class GanBatches:
 
     def __init__(
         self, data: WindowSet, neutral: str, target_styles: list[str], batch_size: int, d_steps: int, seed: int,
-        pairing: str = "random", pairing_k: int = 16,
+        pairing: str = "random", pairing_k: int = 16, performers: np.ndarray | None = None, jitter: float = 0.0,
     ) -> None:  # fmt: skip
         if pairing not in PAIRINGS:
             raise ValueError(f"gan.pairing must be one of {', '.join(PAIRINGS)}, got {pairing!r}")
         self.data, self.seed, self.d_steps = data, seed, d_steps
+        # gan.input_posture_jitter: each input gets a random clip's posture offset (posture.performer_offsets) x jitter
+        self.performers = None if performers is None or jitter == 0 else np.asarray(performers, np.float32) * jitter
         self.neutral_idx = np.flatnonzero(data.styles == neutral)
         if len(self.neutral_idx) == 0:
             raise ValueError(f"no train windows of the neutral style {neutral!r} (styles: {sorted(set(data.styles))})")
@@ -164,7 +170,11 @@ class GanBatches:
             real.append(self._take(np.array(picks, dtype=np.int64)))
         style_t = torch.from_numpy(style.astype(np.int64)).to(self.data.windows.device)
         contacts = None if self.data.contacts is None else self._take(idx, self.data.contacts)
-        return GanBatch(epoch, self._take(idx), style_t, real, contacts)
+        shift = None
+        if self.performers is not None:  # drawn last, so the draws above are those of a run without it
+            shift = torch.from_numpy(self.performers[rng.integers(len(self.performers), size=len(idx))])
+            shift = shift.to(self.data.windows.device)
+        return GanBatch(epoch, self._take(idx), style_t, real, contacts, shift)
 
 
 def target_styles(styles: np.ndarray, neutral: str, min_windows: int) -> tuple[list[str], dict[str, int]]:

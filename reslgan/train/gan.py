@@ -37,8 +37,8 @@ from reslgan.models import (
     save_trained,
     torch_threads,
 )
-from reslgan.pace import style_paces
-from reslgan.posture import window_posture_offsets
+from reslgan.pace import WALK_ACTIONS, style_paces
+from reslgan.posture import performer_offsets, window_posture_offsets
 from reslgan.train import checkpoint as ck
 from reslgan.train import resolve_config, total_steps
 from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles
@@ -48,6 +48,9 @@ LOG_FIELDS = (
     "epoch", "d_loss", "d_adv", "gp", "w_dist", "g_loss", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS, "lr_g",
     "lr_d",
 )  # fmt: skip
+#: gan.input_posture_jitter leaves out clips whose own posture sits farther than this per joint (mean, metres)
+#: from the other clips' at the same speed (the shared data: one CMU take at 24 cm; the next 6.3 cm, most 1.5)
+MAX_PERFORMER_OFFSET_M = 0.10
 CURVE_COLUMNS = ("d_loss", "w_dist", "gp", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS)
 
 
@@ -146,8 +149,13 @@ class GanTrainer:
         while self.sched_g.last_epoch < b.epoch:
             self.sched_g.step()
         gen, disc, kind = self.gen, self.disc, self.kind
-        motion = gen(b.neutral, b.style)
-        out = self.output(motion, b.neutral)
+        # G's input: the neutral window, in another performer's posture when gan.input_posture_jitter is on; the
+        # content terms below keep to the window itself (the shift is constant, so only foot heights differ)
+        given = b.neutral
+        if b.posture_shift is not None:
+            given = torch.cat([b.neutral[..., :N_POSE] + b.posture_shift[:, None, :], b.neutral[..., N_POSE:]], -1)
+        motion = gen(given, b.style)
+        out = self.output(motion, given)
         judged = out if self.on_output else motion
         fake = judged.detach()
 
@@ -226,8 +234,18 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     if not targets:
         raise ValueError(f"{index_path}: no target style has >= {gc['min_windows_per_style']} train windows "
                          f"besides {neutral!r} (train windows per style: {counts})")  # fmt: skip
+    jitter = float(gc["input_posture_jitter"])
+    performers = None
+    if jitter > 0:  # the neutral walks' and turns' performer offsets, in normalised units
+        use = (train.styles == neutral) & np.isin(train.actions, WALK_ACTIONS)
+        walks = train.windows[torch.from_numpy(np.flatnonzero(use))].cpu().numpy()
+        performers = performer_offsets(walks, train.clips[use], int(gc["pairing_k"]),
+                                       raw=walks * train.std + train.mean)  # fmt: skip
+        size = np.linalg.norm((performers * train.std[:N_POSE]).reshape(len(performers), -1, 3), axis=-1).mean(1)
+        performers = performers[size <= MAX_PERFORMER_OFFSET_M]  # farther is an odd take, not a way of walking
     batches = GanBatches(train, neutral, targets, int(gc["batch_size"]), int(gc["d_steps"]), seed,
-                         pairing=str(gc["pairing"]), pairing_k=int(gc["pairing_k"]))  # fmt: skip
+                         pairing=str(gc["pairing"]), pairing_k=int(gc["pairing_k"]), performers=performers,
+                         jitter=jitter)  # fmt: skip
     n_steps = total_steps(gc, batches.steps_per_epoch)
     trainer = GanTrainer(cfg, len(targets), trained_refine.refine, train.mean, train.std, dev)
     normalised = train.windows.cpu().numpy()

@@ -287,6 +287,9 @@ properties:
             - random
           pairing_k:
             type: integer
+          input_posture_jitter:
+            type: number
+            minimum: 0
           posture_from:
             enum:
             - all
