@@ -48,10 +48,11 @@ def add_from_split(index_path: Path, model_path: Path, style: str, n_clips: int,
     from reslgan.train.add_style import add_style
 
     clips = choose_clips(index_path, style, n_clips, seed)
+    lr = ADD_STYLE_LR if lr is None else lr
     cpu0, wall0 = time.process_time(), time.perf_counter()
     result = add_style(model_path, style, clips, out_path, steps=steps or ADD_STYLE_STEPS, seed=seed,
-                       lr=ADD_STYLE_LR if lr is None else lr, threads=threads)  # fmt: skip
-    record = {"style": style, "clips": n_clips, "seed": seed, "lr": ADD_STYLE_LR if lr is None else lr,
+                       lr=lr, threads=threads)  # fmt: skip
+    record = {"style": style, "clips": n_clips, "seed": seed, "lr": lr,
               "files": result.clips.files,
               "seconds_of_motion": result.clips.seconds, "windows": len(result.clips.windows),
               "steps": result.steps, "wall_s": time.perf_counter() - wall0,

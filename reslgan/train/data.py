@@ -60,7 +60,10 @@ def load_window_set(index_path: Path, stats_path: Path, split: str, device: torc
     windows, contacts, styles = windows[keep], contacts[keep], styles[keep]
     actions, clips = actions[keep], clips[keep]
     norm = (windows - mean) / std if windows.shape[0] else windows
-    as_tensor = lambda a: torch.from_numpy(np.ascontiguousarray(a, np.float32)).to(device)  # noqa: E731
+
+    def as_tensor(a: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(a, np.float32)).to(device)
+
     return WindowSet(as_tensor(norm), styles, mean, std, as_tensor(contacts), actions, clips)
 
 

@@ -234,13 +234,13 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     if not targets:
         raise ValueError(f"{index_path}: no target style has >= {gc['min_windows_per_style']} train windows "
                          f"besides {neutral!r} (train windows per style: {counts})")  # fmt: skip
+    normalised = train.windows.cpu().numpy()
+    raw = normalised * train.std + train.mean  # the root descriptors and the paces are in physical units
     jitter = float(gc["input_posture_jitter"])
     performers = None
     if jitter > 0:  # the neutral walks' and turns' performer offsets, in normalised units
         use = (train.styles == neutral) & np.isin(train.actions, WALK_ACTIONS)
-        walks = train.windows[torch.from_numpy(np.flatnonzero(use))].cpu().numpy()
-        performers = performer_offsets(walks, train.clips[use], int(gc["pairing_k"]),
-                                       raw=walks * train.std + train.mean)  # fmt: skip
+        performers = performer_offsets(normalised[use], train.clips[use], int(gc["pairing_k"]), raw=raw[use])
         size = np.linalg.norm((performers * train.std[:N_POSE]).reshape(len(performers), -1, 3), axis=-1).mean(1)
         performers = performers[size <= MAX_PERFORMER_OFFSET_M]  # farther is an odd take, not a way of walking
     batches = GanBatches(train, neutral, targets, int(gc["batch_size"]), int(gc["d_steps"]), seed,
@@ -248,8 +248,6 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
                          jitter=jitter)  # fmt: skip
     n_steps = total_steps(gc, batches.steps_per_epoch)
     trainer = GanTrainer(cfg, len(targets), trained_refine.refine, train.mean, train.std, dev)
-    normalised = train.windows.cpu().numpy()
-    raw = normalised * train.std + train.mean  # the root descriptors and the paces are in physical units
     prior = window_posture_offsets(normalised, train.styles, neutral, targets, trainer.gen_config.posture_prior,
                                    int(gc["pairing_k"]), raw=raw,
                                    actions=train.actions if gc["posture_from"] == "walks" else None)  # fmt: skip
