@@ -157,7 +157,7 @@ def test_posture_jitter_shifts_inputs_and_keeps_every_other_draw() -> None:
         assert all(torch.equal(x, y) for x, y in zip(p.real, s.real, strict=True))
         assert p.posture_shift is None and o.posture_shift is None
         assert s.posture_shift.shape == (len(s.neutral), N_POSE)
-        rows = (s.posture_shift.numpy()[:, None, :] - (0.5 * bank).astype(np.float32)[None]).__abs__().max(-1)
+        rows = np.abs(s.posture_shift.numpy()[:, None, :] - (0.5 * bank).astype(np.float32)[None]).max(-1)
         assert np.all(rows.min(1) == 0.0)  # every shift is exactly one bank row x 0.5
 
 

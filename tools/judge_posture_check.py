@@ -60,7 +60,8 @@ def main() -> None:
             for kind in right:
                 verdict = getattr(judges, kind).predict_clip(features)[0]
                 right[kind] += verdict == truth[c.name]
-                said[verdict] += kind == "style"
+                if kind == "style":
+                    said[verdict] += 1
         size = np.linalg.norm(shift.reshape(-1, 3), axis=1).mean() * 100
         print(f"{name or 'unshifted':>48} ({size:4.1f} cm/joint): style {right['style'] / len(clips):.2f}, pose-only "
               f"{right['style_pose'] / len(clips):.2f}; style judge says {dict(said.most_common(3))}")  # fmt: skip
