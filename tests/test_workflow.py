@@ -66,9 +66,10 @@ def test_ci_config_until_shards(tmp_path: Path) -> None:
 
 
 def test_an_edit_reruns_only_the_rules_that_use_its_section(tmp_path: Path) -> None:
-    """A gan key (typed from --config strings) plans the GAN only, a refine key the refine net and the GAN again."""
+    """A gan key (typed from --config strings) plans the GAN only, a refine key the refine net and the GAN again, a
+    judges key the judges and the GAN they choose the snapshot of."""
     work = workflow_copy(tmp_path)
-    _snakemake(work, "--configfile", "config/ci.yaml", "--until", "pretrain_refine")
+    _snakemake(work, "--configfile", "config/ci.yaml", "--until", "pretrain_refine", "judges")
     refine = torch.load(work / "results" / "models" / "refine.pt", weights_only=True)
     assert set(refine["meta"]["config"]) == {"fps", "refine"}  # its identity and metadata hold no gan keys
     target = ["results/models/gan_full.npz", "-n", "--configfile", "config/ci.yaml"]
@@ -78,6 +79,8 @@ def test_an_edit_reruns_only_the_rules_that_use_its_section(tmp_path: Path) -> N
         assert _planned(_snakemake(work, *target, "--config", gan_edit)) == {"train_gan": 1}, gan_edit
     assert _planned(_snakemake(work, *target, "--config", "train={refine: {epochs: 3}}")) == {
         "pretrain_refine": 1, "train_gan": 1}  # fmt: skip
+    assert _planned(_snakemake(work, *target, "--config", "evaluate={classifier_epochs: 2}")) == {
+        "judges": 1, "train_gan": 1}  # fmt: skip
     with pytest.raises(AssertionError, match=r"train\.gan\.epochs: 'three' is not of type"):
         _snakemake(work, *target, "--config", "train={gan: {epochs: three}}")
 

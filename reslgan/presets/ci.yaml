@@ -18,7 +18,7 @@ train:
   generator: {enc_hidden: 16, hidden: 16}
   discriminator: {channels: 16}
   gan: {batch_size: 8, lr_g: 1.0e-3, lr_d: 1.0e-3, decay_start_epoch: 1, epochs: 2, max_steps: 10, checkpoint_every: 5,
-        min_windows_per_style: 1}
+        select_every: 5, min_windows_per_style: 1}
 evaluate:
   classifier_steps_per_epoch: 30
   gram_iterations: 20

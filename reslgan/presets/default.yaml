@@ -46,6 +46,8 @@ gan:
   input_posture_jitter: !spec {default: 0.0, minimum: 0}  # G's training inputs shifted by a random neutral clip's posture offset x this (0: off; docs/results.md)
   posture_from: !choice [all, walks]  # windows the posture prior is measured on: all, or walks and turns only (no val gain: docs/results.md)
   ema_decay: !spec {default: 0.995, minimum: 0, exclusiveMaximum: 1}  # the saved G is this average of its weights over steps (0: the last step's weights)
+  select_every: !spec {default: 100, minimum: 0}  # keep G's average every this many steps; the model file gets the one the judges rate best on val (0: the last step)
+  select_from: !spec {default: 0.4, minimum: 0, maximum: 1}  # candidates from this share of the run on (the last step is always one)
   adversarial_on: !choice [output, raw]
   weights:
     adversarial: 1.0

@@ -95,10 +95,16 @@ def latest_checkpoint(ckpt_dir: Path) -> tuple[dict, dict] | None:
     return None
 
 
+def snapshot_path(ckpt_dir: Path, step: int) -> Path:
+    """Where a GAN run keeps its model as it was at ``step`` (an ordinary model file, ``gan.select_every``)."""
+    return Path(ckpt_dir) / f"snapshot_{step:09d}.npz"
+
+
 def clear_checkpoints(ckpt_dir: Path) -> None:
-    """Remove this run's checkpoints and log (stale: config, seed, data or variant changed)."""
+    """Remove this run's checkpoints, snapshots and log (stale: config, seed, data or variant changed)."""
     ckpt_dir = Path(ckpt_dir)
-    for path in [*ckpt_dir.glob("step_*.pt"), *ckpt_dir.glob("step_*.json"), ckpt_dir / "log.csv"]:
+    for path in [*ckpt_dir.glob("step_*.pt"), *ckpt_dir.glob("step_*.json"), *ckpt_dir.glob("snapshot_*.npz"),
+                 ckpt_dir / "log.csv"]:  # fmt: skip
         path.unlink(missing_ok=True)
 
 

@@ -200,6 +200,15 @@ class GanTrainer:
                 "lr_g": self.opt_g.param_groups[0]["lr"], "lr_d": self.opt_d.param_groups[0]["lr"]}  # fmt: skip
 
 
+def snapshot_steps(n_steps: int, every: int, start_share: float) -> list[int]:
+    """The steps whose model a run keeps for the selection: every ``every`` steps from ``start_share`` of the run
+    on, and the last step (none when ``every`` is 0: the last step is published as it is)."""
+    if every <= 0:
+        return []
+    first = start_share * n_steps
+    return [k for k in range(every, n_steps, every) if k >= first] + [n_steps]
+
+
 def adaptation_sample(neutral_idx: np.ndarray, n: int, seed: int) -> np.ndarray:
     """The neutral train windows a model file keeps for add-style: ``n`` of them, a pure function of the seed."""
     rng = np.random.default_rng([seed, 14])
@@ -256,11 +265,37 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
     trainer.set_posture_prior(prior)
     paces = style_paces(raw, train.styles, train.actions, neutral, targets)
 
+    stz = cfg["inference"]
+    window = int(stz["refine_window"] or trained_refine.window)
+    candidates = snapshot_steps(n_steps, int(gc["select_every"]), float(gc["select_from"]))
+    meta = {
+        "styles": targets, "neutral": neutral, "mean": train.mean.tolist(), "std": train.std.tolist(),
+        "generator_config": trainer.gen_config.to_dict(), "refine_config": trainer.refine.config.to_dict(),
+        "discriminator_config": trainer.disc.config.to_dict(), "variant": variant, "fps": float(cfg["fps"]),
+        "excluded_styles": list(gc["exclude_styles"]),
+        "refine_window": window, "refine_hop": int(stz["refine_hop"] or max(1, window // 2)),
+        "refine_mode": trainer.refine_mode, "smooth_sigma_frames": trainer.smooth_sigma, "config": cfg, "seed": seed,
+        "paces": paces,
+        "steps": n_steps, "device": str(dev),
+        "stats_path": str(stats_path), "refine_path": str(refine_path), "style_counts": counts,
+        "snapshot_steps": candidates,
+    }  # fmt: skip
+    keep = adaptation_sample(batches.neutral_idx, int(gc["adaptation_windows"]), seed)
+
+    contacts = train.contacts[keep].cpu().numpy()
+
+    def save(path: Path, at_step: int) -> None:
+        save_trained(path, trainer.published, trainer.refine, ck.json_roundtrip({**meta, "snapshot_step": at_step}),
+                     trainer.disc, normalised[keep], contacts, train.actions[keep])  # fmt: skip
+
     def step(k: int) -> dict:
         t0 = time.perf_counter()
         b = batches.batch(k)
         wait = time.perf_counter() - t0
-        return {"epoch": b.epoch, **trainer.step(b), "data_wait_s": wait}
+        values = {"epoch": b.epoch, **trainer.step(b), "data_wait_s": wait}
+        if k + 1 in candidates:  # the model as it is now, an ordinary model file the selection may publish
+            save(ck.snapshot_path(ck.checkpoint_dir(out_path), k + 1), k + 1)
+        return values
 
     identity = {"kind": "gan", "config": cfg, "seed": seed, "variant": variant, "refine": file_hash(refine_path),
                 "data": stats_fingerprint(train.mean, train.std, train.n, train.window)}  # fmt: skip
@@ -276,23 +311,6 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
         postfix=("d_loss", "g_adv", "refine", "foot_contact"), cuda=dev.type == "cuda",
     )  # fmt: skip
     run_loop(run)
-
-    stz = cfg["inference"]
-    window = int(stz["refine_window"] or trained_refine.window)
-    meta = {
-        "styles": targets, "neutral": neutral, "mean": train.mean.tolist(), "std": train.std.tolist(),
-        "generator_config": trainer.gen_config.to_dict(), "refine_config": trainer.refine.config.to_dict(),
-        "discriminator_config": trainer.disc.config.to_dict(), "variant": variant, "fps": float(cfg["fps"]),
-        "excluded_styles": list(gc["exclude_styles"]),
-        "refine_window": window, "refine_hop": int(stz["refine_hop"] or max(1, window // 2)),
-        "refine_mode": trainer.refine_mode, "smooth_sigma_frames": trainer.smooth_sigma, "config": cfg, "seed": seed,
-        "paces": paces,
-        "steps": n_steps, "device": str(dev),
-        "stats_path": str(stats_path), "refine_path": str(refine_path), "style_counts": counts,
-    }  # fmt: skip
-    keep = adaptation_sample(batches.neutral_idx, int(gc["adaptation_windows"]), seed)
-    save_trained(out_path, trainer.published.cpu().eval(), trainer.refine.cpu(), ck.json_roundtrip(meta),
-                 trainer.disc.cpu().eval(), normalised[keep], train.contacts[keep].cpu().numpy(),
-                 train.actions[keep])  # fmt: skip
+    save(out_path, n_steps)
     publish(run, log_path, curve_path, CURVE_COLUMNS, f"Res-LGAN {variant} ({gc['adversarial']}, {dev})")
     return out_path

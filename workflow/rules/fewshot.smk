@@ -26,6 +26,7 @@ use rule train_gan as train_gan_fewshot with:
     input:
         shards=data_path("shards"),
         refine=results_path("fewshot/{style}/models/refine.pt"),
+        **GAN_SELECT_INPUTS,
     output:
         model=results_path("fewshot/{style}/models/gan_{variant}.npz"),
         log_csv=results_path("fewshot/{style}/models/gan_{variant}.log.csv"),

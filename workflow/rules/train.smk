@@ -25,10 +25,12 @@ rule pretrain_refine:
 
 
 rule train_gan:
-    """Train the residual-LSTM generator and the discriminator for one variant (RMSprop)."""
+    """Train the residual-LSTM generator and the discriminator for one variant (RMSprop); publish the snapshot the
+    judges rate best on val (gan.select_every)."""
     input:
         shards=data_path("shards"),
         refine=results_path("models/refine.pt"),
+        **GAN_SELECT_INPUTS,
     output:
         model=results_path("models/gan_{variant}.npz"),
         log_csv=results_path("models/gan_{variant}.log.csv"),
@@ -65,6 +67,7 @@ use rule train_gan as train_gan_seed with:
     input:
         shards=data_path("shards"),
         refine=results_path("seeds/{seed}/models/refine.pt"),
+        **GAN_SELECT_INPUTS,
     output:
         model=results_path("seeds/{seed}/models/gan_{variant}.npz"),
         log_csv=results_path("seeds/{seed}/models/gan_{variant}.log.csv"),

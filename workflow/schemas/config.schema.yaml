@@ -298,6 +298,13 @@ properties:
             type: number
             minimum: 0
             exclusiveMaximum: 1
+          select_every:
+            type: integer
+            minimum: 0
+          select_from:
+            type: number
+            minimum: 0
+            maximum: 1
           adversarial_on:
             enum:
             - output
