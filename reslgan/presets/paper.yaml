@@ -9,7 +9,7 @@ train:
   generator: {enc_hidden: 512, hidden: 256}
   discriminator: {channels: 256, layers: 3}
   gan: {lr_g: 1.0e-5, lr_d: 1.0e-5, decay_start_epoch: 200, lr_gamma: 0.99, epochs: 400, max_steps: null, d_steps: 5,
-        checkpoint_every: 2000}
+        checkpoint_every: 2000, select_every: 2000}
 resources:
   refine_mem_mb: 3500
   gan_mem_mb: 3500

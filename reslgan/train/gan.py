@@ -6,7 +6,9 @@ Per step: G stylises a batch of neutral windows toward a random target style eac
 (weights in config; a variant, ``reslgan/presets/variants.yaml``, overrides some of them, and a term
 with weight 0 is still computed without gradient and logged so runs compare). RMSprop for both; G's
 learning rate is constant for ``decay_start_epoch`` epochs then decays by ``lr_gamma`` per epoch. One
-epoch is one pass over the neutral train windows.
+epoch is one pass over the neutral train windows. With ``gan.select_every`` the run also keeps its model every so
+many steps (``snapshot_steps``); which one is published is the evaluation layer's choice
+(``reslgan.evaluate.snapshots``).
 
 What D judges and the losses act on (``gan.adversarial_on``): ``raw`` is G's output M (the paper);
 ``output`` is the motion a user gets, ``refine_output(inference.refine_mode, R, M, I, sigma)`` with the root
