@@ -65,10 +65,15 @@ def test_select_publishes_the_best_rated_snapshot_bit_for_bit(evaluated: Path, r
     model = _copy_run(run, tmp_path)
     index, stores, judges = root / "shards" / "index.parquet", [root / "store.h5"], evaluated / "classifiers"
     table = load_index(index)
-    val = (table["split"] == "val") & (table["style"] == "neutral")
-    names = sorted(set(table["clip"][val & (table["action"] == "walk")].tolist()))
-    assert set(table["action"][val]) == {"walk", "run"} and names  # the runs are left out
-    assert [c.name for c in val_inputs(index, stores, "neutral")] == names
+    dropped = 0
+    for split in ("train", "val", "test"):  # each split's neutral walks (all its neutral clips when it has none)
+        mine = (table["split"] == split) & (table["style"] == "neutral")
+        walks = set(table["clip"][mine & (table["action"] == "walk")].tolist())
+        expected = sorted(walks or set(table["clip"][mine].tolist()))
+        assert [c.name for c in val_inputs(index, stores, "neutral", split)] == expected
+        dropped += len(set(table["clip"][mine & (table["action"] == "run")].tolist())) if walks else 0
+    assert dropped  # runs were there and were left out
+    names = [c.name for c in val_inputs(index, stores, "neutral")]
     selection = select_snapshot(model, index, stores, judges)
     ratings = selection["ratings"]
     assert [r["step"] for r in ratings] == [2, 4, 6] and selection["inputs"] == len(names)
