@@ -109,6 +109,18 @@ def test_select_refuses_missing_snapshots_and_other_fps_judges(evaluated: Path, 
         select_snapshot(model, index, stores, evaluated / "classifiers")
 
 
+def test_without_val_inputs_the_last_step_is_kept(evaluated: Path, run: Path, tmp_path: Path, monkeypatch) -> None:
+    from reslgan.evaluate import snapshots
+
+    root = evaluated.parent
+    model = _copy_run(run, tmp_path)
+    monkeypatch.setattr(snapshots, "val_inputs", lambda *args: [])
+    index, stores = root / "shards" / "index.parquet", [root / "store.h5"]
+    selection = select_snapshot(model, index, stores, evaluated / "classifiers")
+    assert selection["chosen_step"] == 6 and selection["inputs"] == 0 and "the last step is kept" in selection["note"]
+    assert load_model_file(model)[0].extra["selection"] == selection
+
+
 def test_without_judges_the_run_must_keep_no_snapshots(evaluated: Path, tmp_path: Path) -> None:
     root = evaluated.parent
     shards, models = root / "shards", root / "models"
@@ -117,6 +129,7 @@ def test_without_judges_the_run_must_keep_no_snapshots(evaluated: Path, tmp_path
     cfg = {"preset": "ci", "fps": 30.0, "gan": {"max_steps": 4}}
     with pytest.raises(ValueError, match="gan.select_every > 0 needs the judges"):
         train_selected(*args, *outs, cfg, "full", 0, stores=[], judges_dir=None, device="cpu")
+    assert not outs[0].exists()  # refused before any training
     off = {**cfg, "gan": {"max_steps": 4, "select_every": 0}}
     out = train_selected(*args, *outs, off, "full", 0, stores=[], judges_dir=None, device="cpu")
     assert load_model_file(out)[0].extra["snapshot_steps"] == []

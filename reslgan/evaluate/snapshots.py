@@ -32,6 +32,7 @@ from reslgan.models.record import load_adaptable, load_model_file, save_model
 from reslgan.pace import WALK_ACTIONS
 from reslgan.shards import load_index
 from reslgan.train import checkpoint as ck
+from reslgan.train import resolve_config
 from reslgan.train.gan import train_gan
 
 
@@ -130,11 +131,11 @@ def train_selected(
 ) -> Path:  # fmt: skip
     """Train a GAN (``reslgan.train.gan.train_gan``), then publish its best snapshot on val (``select_snapshot``);
     ``judges_dir`` None: the run must keep no snapshots (``gan.select_every`` 0)."""
+    if judges_dir is None and int(resolve_config(cfg, variant)["gan"]["select_every"]) > 0:
+        raise ValueError("gan.select_every > 0 needs the judges (judges_dir) to choose a snapshot")
     train_gan(index_path, stats_path, refine_path, out_path, log_path, curve_path, cfg, variant, seed,
               device=device, threads=threads)  # fmt: skip
     if judges_dir is None:
-        if load_model_file(out_path)[0].extra.get("snapshot_steps"):
-            raise ValueError("gan.select_every > 0 needs the judges (judges_dir) to choose a snapshot")
         return Path(out_path)
     with torch_threads(threads):
         select_snapshot(Path(out_path), Path(index_path), [Path(p) for p in stores], Path(judges_dir))
