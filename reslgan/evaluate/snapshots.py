@@ -6,8 +6,8 @@ last step, while the other five styles held from step 500 on; the test split agr
 at 1200). Training keeps the model every ``gan.select_every`` steps from ``gan.select_from`` of the run on
 (``reslgan.train.gan.snapshot_steps``, ordinary model files beside the checkpoints); this module stylises the
 val split's neutral walks and turns into every style with each of them, through the same path as ``reslgan
-stylize``, and publishes the best: the most outputs the style and pose-only style judges read as their target, then the
-higher mean probability of the target, then the later step. The test split is never looked at.
+stylize``, and publishes the best: the most outputs the style and pose-only style judges read as their target,
+then the higher mean probability of the target, then the later step. The test split is never looked at.
 
 The judges are the evaluation's (the workflow's ``judges`` rule), trained on real clips only; G never trains
 against them, it is only chosen by them, as an early stop on val would be.
@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from reslgan import features, stylize
-from reslgan.clips import Clip, load_clips
+from reslgan.clips import Clip
 from reslgan.evaluate.judges import Judges, load_judges
-from reslgan.evaluate.select import clip_names
+from reslgan.evaluate.select import clip_names, select_inputs
 from reslgan.inference.engine import TrainedModel, load_trained
 from reslgan.models import torch_threads
 from reslgan.models.record import load_adaptable, load_model_file, save_model
@@ -74,17 +74,12 @@ def rate(model: TrainedModel, clips: Sequence[Clip], judges: Judges, step: int) 
 
 def val_inputs(index_path: Path, stores: Sequence[Path], neutral: str, split: str = "val") -> list[Clip]:
     """The whole neutral walks and turns of ``split`` (the headline's group; every neutral clip of it when it has
-    none), by name, as the evaluation reads its inputs."""
+    none; no clips when it has no neutral clip), read as the evaluation reads its inputs."""
     index = load_index(index_path)
-    names = clip_names(index, split, neutral)
-    walks = [n for n in names if set(index["action"][index["clip"] == n].tolist()) <= set(WALK_ACTIONS)]
-    names = walks or names
-    clips = sorted(load_clips(stores, set(names)), key=lambda c: c.name) if names else []
-    missing = sorted(set(names) - {c.name for c in clips})
-    if missing:
-        raise ValueError(f"clip(s) {missing[:5]} of {index_path} are in none of the clip stores "
-                         f"{[str(p) for p in stores]}")  # fmt: skip
-    return clips
+    if not clip_names(index, split, neutral):
+        return []
+    clips = select_inputs(index, stores, neutral, None, split).clips
+    return [c for c in clips if c.action in WALK_ACTIONS] or clips
 
 
 def select_snapshot(model_path: Path, index_path: Path, stores: Sequence[Path], judges_dir: Path,

@@ -283,7 +283,6 @@ def _train(index_path: Path, stats_path: Path, refine_path: Path, out_path: Path
         "snapshot_steps": candidates,
     }  # fmt: skip
     keep = adaptation_sample(batches.neutral_idx, int(gc["adaptation_windows"]), seed)
-
     contacts = train.contacts[keep].cpu().numpy()
 
     def save(path: Path, at_step: int) -> None:
