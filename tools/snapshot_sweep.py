@@ -48,7 +48,7 @@ def main() -> None:
         table = pd.DataFrame({"SRA": by.style_correct.mean(), "pose-only": by.style_pose_correct.mean(),
                               "skating": by.skating_ratio.mean(), "jitter x": by.jitter_ratio.mean()})  # fmt: skip
         per_style = m.pivot_table(index="method", columns="style", values="style_correct", aggfunc="mean")
-        table = table.join(per_style).round(3).assign(split=split)
+        table = table.join(per_style).round(3).assign(split=split).reindex(cfg["methods"])  # steps in order
         rows.append(table)
         print(f"\n{split} split, walks and turns (SRA per style by the full judge):\n{table.to_string()}")
     pd.concat(rows).to_csv(args.out / "sweep.csv")
