@@ -117,7 +117,8 @@ def load_judges(folder: Path) -> Judges:
                   float(meta["fps"]))  # fmt: skip
 
 
-def _log_stderr(msg: str) -> None:
+def log_stderr(msg: str) -> None:
+    """A progress line on stderr, ``[reslgan]`` first (a workflow job's log)."""
     print(f"[reslgan] {msg}", file=sys.stderr, flush=True)
 
 
@@ -131,5 +132,5 @@ def train_judge_files(index_path: Path, stats_path: Path, out_dir: Path, cfg: Ma
     mean, std = load_stats(Path(stats_path))
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     with torch_threads(threads):
-        train_judges(windows, mean, std, ecfg, Path(out_dir), log or _log_stderr, fps)
+        train_judges(windows, mean, std, ecfg, Path(out_dir), log or log_stderr, fps)
     return Path(out_dir)

@@ -15,7 +15,6 @@ against them, it is only chosen by them, as an early stop on val would be.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -24,7 +23,7 @@ import numpy as np
 
 from reslgan import features, stylize
 from reslgan.clips import Clip
-from reslgan.evaluate.judges import Judges, load_judges
+from reslgan.evaluate.judges import Judges, load_judges, log_stderr
 from reslgan.evaluate.select import clip_names, select_inputs
 from reslgan.inference.engine import TrainedModel, load_trained
 from reslgan.models import torch_threads
@@ -104,14 +103,14 @@ def select_snapshot(model_path: Path, index_path: Path, stores: Sequence[Path], 
     if not clips:
         selection = {"split": split, "inputs": 0, "chosen_step": steps[-1],
                      "note": f"no {record.neutral!r} clips in the {split} split: the last step is kept"}  # fmt: skip
-        _log(f"[reslgan] {model_path}: {selection['note']}")
+        log_stderr(f"{model_path}: {selection['note']}")
     else:
         ratings = [rate(load_trained(paths[s]), clips, judges, s) for s in steps]
         best = max(ratings, key=lambda r: r.key)
         selection = {"split": split, "inputs": len(clips), "chosen_step": best.step,
                      "ratings": [asdict(r) for r in ratings]}  # fmt: skip
         for r in ratings:
-            _log(f"[reslgan] {model_path.name} step {r.step}: style {r.style:.2f}, pose-only {r.style_pose:.2f}, "
+            log_stderr(f"{model_path.name} step {r.step}: style {r.style:.2f}, pose-only {r.style_pose:.2f}, "
                  f"p {r.probability:.3f}{'  <- published' if r is best else ''}")  # fmt: skip
     chosen, cgen, cref, cadapt = load_adaptable(paths[selection["chosen_step"]])
     chosen.extra = {**chosen.extra, "selection": selection}
@@ -135,7 +134,3 @@ def train_selected(
     with torch_threads(threads):
         select_snapshot(Path(out_path), Path(index_path), [Path(p) for p in stores], Path(judges_dir))
     return Path(out_path)
-
-
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
