@@ -1,5 +1,6 @@
-"""G's snapshot selection: a run keeps its model every gan.select_every steps, and the model file it publishes is
-the snapshot the judges rate best on the val split, bit for bit."""
+"""G's snapshot selection: a run keeps its model every gan.select_every steps, and the model file it publishes is,
+bit for bit, the latest snapshot whose worst style the judges rate within a tolerance of the best, on the val and
+train splits' neutral walks."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reslgan.evaluate.snapshots import Rating, select_snapshot, train_selected, val_inputs
+from reslgan.evaluate.snapshots import Rating, choose, select_snapshot, selection_inputs, train_selected, val_inputs
 from reslgan.models.record import load_adaptable, load_model_file
 from reslgan.shards import load_index
 from reslgan.train import checkpoint as ck
@@ -23,13 +24,19 @@ def test_snapshot_steps() -> None:
     assert snapshot_steps(1200, 0, 0.4) == []  # off: the last step is published as it is
 
 
-def test_rating_order_is_accuracy_then_probability_then_later_step() -> None:
-    a = Rating(5, 1.0, 0.5, 0.90, {})
-    b = Rating(10, 0.75, 0.75, 0.95, {})  # the same share right (0.75), a higher probability of the target
-    c = Rating(15, 0.75, 0.75, 0.95, {})
-    d = Rating(20, 0.5, 0.5, 0.99, {})
-    assert max([a, b, d], key=lambda r: r.key) is b
-    assert max([a, b, c, d], key=lambda r: r.key) is c
+def test_choose_takes_the_latest_snapshot_whose_worst_style_is_near_the_best() -> None:
+    def rated(step: int, old: float, tired: float) -> Rating:  # per style: [style judge, pose-only judge]
+        return Rating(step, (old + tired) / 2, (old + tired) / 2, 0.5, {"old": [old, old], "tired": [tired, tired]})
+
+    a, b, c, d = rated(5, 0.90, 1.0), rated(10, 0.80, 1.0), rated(15, 0.50, 1.0), rated(20, 0.86, 0.88)
+    assert a.worst == 0.90 and d.worst == 0.86 and c.style == 0.75
+    assert choose([a, b, c], 0.05) is a  # b's old is 0.10 below a's, c's better mean does not count
+    assert choose([a, b, c, d], 0.05) is d  # 0.86 is within 0.05 of 0.90: the later step
+    assert choose([a, b, c, d], 0.0) is a
+    assert choose([a, b, c, d], 1.0) is d
+    assert Rating(1, 0.5, 0.7, 0.5, {}).worst == pytest.approx(0.6)  # no styles: the mean share
+    with pytest.raises(ValueError, match="no snapshot ratings"):
+        choose([], 0.05)
 
 
 @pytest.fixture(scope="module")
@@ -73,15 +80,18 @@ def test_select_publishes_the_best_rated_snapshot_bit_for_bit(evaluated: Path, r
         assert [c.name for c in val_inputs(index, stores, "neutral", split)] == expected
         dropped += len(set(table["clip"][mine & (table["action"] == "run")].tolist())) if walks else 0
     assert dropped  # runs were there and were left out
-    names = [c.name for c in val_inputs(index, stores, "neutral")]
+    names = [c.name for c in selection_inputs(index, stores, "neutral", ["val", "train"])]
+    assert names == [c.name for s in ("val", "train") for c in val_inputs(index, stores, "neutral", s)]
+    with pytest.raises(ValueError, match="never selected on the test split"):
+        selection_inputs(index, stores, "neutral", ["val", "test"])
     selection = select_snapshot(model, index, stores, judges)
     ratings = selection["ratings"]
     assert [r["step"] for r in ratings] == [2, 4, 6] and selection["inputs"] == len(names)
     for r in ratings:  # shares of inputs x the model's two styles (tired, zombie)
         assert 0.0 <= r["style"] <= 1.0 and 0.0 <= r["style_pose"] <= 1.0 and set(r["per_style"]) == {"tired", "zombie"}
         assert r["style"] == pytest.approx(np.mean([v[0] for v in r["per_style"].values()]))
-    best = max((Rating(**r) for r in ratings), key=lambda r: r.key)
-    assert selection["chosen_step"] == best.step
+    best = choose([Rating(**r) for r in ratings], 0.05)
+    assert selection["chosen_step"] == best.step and selection["splits"] == ["val", "train"]
     record, gen, ref, adapt = load_adaptable(model)
     snap = load_adaptable(ck.snapshot_path(ck.checkpoint_dir(model), best.step))
     assert record.extra["selection"] == selection and record.extra["snapshot_step"] == best.step

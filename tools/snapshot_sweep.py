@@ -1,7 +1,7 @@
 """Every snapshot a GAN run kept, evaluated as a method of its own: how the style drifts over the run.
 
-The selection (``reslgan.evaluate.snapshots``) rates a run's snapshots on the val split and publishes one; this
-runs the whole evaluation (the same judges, inputs and metrics as ``results/eval``) on every snapshot, on any
+The selection (``reslgan.evaluate.snapshots``) rates a run's snapshots on the val and train walks and publishes
+one; this runs the whole evaluation (the same judges, inputs and metrics as ``results/eval``) on every snapshot, on any
 split, so a reader can see what the choice gained and what it could not see. Each snapshot is method
 ``s<step>``, beside the published model (``reslgan``) and identity. Takes a few minutes per split.
 

@@ -46,8 +46,10 @@ gan:
   input_posture_jitter: !spec {default: 0.0, minimum: 0}  # G's training inputs shifted by a random neutral clip's posture offset x this (0: off; docs/results.md)
   posture_from: !choice [all, walks]  # windows the posture prior is measured on: all, or walks and turns only (no val gain: docs/results.md)
   ema_decay: !spec {default: 0.995, minimum: 0, exclusiveMaximum: 1}  # the saved G is this average of its weights over steps (0: the last step's weights)
-  select_every: !spec {default: 100, minimum: 0}  # keep G's average every this many steps; the model file gets the one the judges rate best on val (0: the last step)
+  select_every: !spec {default: 200, minimum: 0}  # keep G's average every this many steps; the model file gets the one the judges rate best (0: the last step)
   select_from: !spec {default: 0.4, minimum: 0, maximum: 1}  # candidates from this share of the run on (the last step is always one)
+  select_splits: !spec {default: [val, train], minItems: 1, items: {enum: [val, train]}}  # whose neutral walks the judges rate the snapshots on (never test)
+  select_tolerance: !spec {default: 0.05, minimum: 0, maximum: 1}  # publish the latest snapshot whose worst style is within this of the best one's
   adversarial_on: !choice [output, raw]
   weights:
     adversarial: 1.0

@@ -33,7 +33,7 @@ def train_sections(*names):
 
 REFINE_CFG = train_sections("refine")
 GAN_CFG = train_sections("generator", "discriminator", "gan", "inference")
-# A GAN run publishes the snapshot the judges rate best on the val split's clips (gan.select_every > 0, the default):
+# A GAN run publishes the snapshot the judges rate best on the val and train walks (gan.select_every > 0, the default):
 # its rule needs the judges and the clip stores.
 GAN_SELECT_INPUTS = (
     {"judges": results_path("judges"), "stores": expand(data_path("clips/batch_{batch}.h5"), batch=BATCHES)}

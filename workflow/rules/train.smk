@@ -26,7 +26,7 @@ rule pretrain_refine:
 
 rule train_gan:
     """Train the residual-LSTM generator and the discriminator for one variant (RMSprop); publish the snapshot the
-    judges rate best on val (gan.select_every)."""
+    judges rate best on the val and train walks, worst style first (gan.select_every)."""
     input:
         shards=data_path("shards"),
         refine=results_path("models/refine.pt"),

@@ -305,6 +305,17 @@ properties:
             type: number
             minimum: 0
             maximum: 1
+          select_splits:
+            type: array
+            items:
+              enum:
+              - val
+              - train
+            minItems: 1
+          select_tolerance:
+            type: number
+            minimum: 0
+            maximum: 1
           adversarial_on:
             enum:
             - output
