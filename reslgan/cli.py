@@ -151,7 +151,7 @@ def _cmd_add_style(args: argparse.Namespace) -> int:
 
     result = add_style(args.model, args.name, args.clips, args.output, steps=args.steps, seed=args.seed, lr=args.lr,
                        posture_lr=args.posture_lr, skeleton=args.skeleton, action=args.action, replace=args.replace,
-                       threads=args.threads)  # fmt: skip
+                       threads=args.threads, init=args.init)  # fmt: skip
     for note in result.clips.skipped:
         print(f"warning: {note}", file=sys.stderr)
     print(result.summary())
@@ -322,6 +322,10 @@ def build_parser() -> argparse.ArgumentParser:
     _skeleton_option(p)
     p.add_argument("--action", default="walk", help="what the clips show (default walk: their pace becomes the "
                    "style's --pace style)")  # fmt: skip
+    p.add_argument("--init", choices=("nearest", "mean"), default="nearest",
+                   help="where the new style's rows start: nearest (default) the rows of the known style whose "
+                   "posture offset points most like the clips' (it lifted youthful's pose-only SRA on val from "
+                   "0.56-0.67 to 0.89), mean the mean of the known styles' rows")
     p.add_argument("--replace", action="store_true", help="relearn a style the model already knows")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.set_defaults(func=_cmd_add_style)

@@ -35,6 +35,7 @@ def test_new_style_is_listed_with_its_provenance(tiny_model: Path, added: tuple[
     assert info["steps"] == 6 and info["seed"] == 3 and info["base_model_sha256"] == hashlib.sha256(
         tiny_model.read_bytes()).hexdigest()  # fmt: skip
     assert 0.3 < after.paces["youthful"] < 3.0 and after.paces["tired"] == before.paces["tired"]
+    assert info["init"] == "nearest" and len(info["init_from"]) == 1 and info["init_from"][0] in before.styles
     # still an ordinary model file that can take one more style: D and the neutral windows are kept
     adapt_a, adapt_b = load_adaptation(tiny_model), load_adaptation(path)
     assert np.array_equal(adapt_a.neutral, adapt_b.neutral)
@@ -79,6 +80,19 @@ def test_added_style_stylizes_through_every_path(added: tuple[Path, list[Path]],
     out = [streamer.push(np.stack([p, p])) for p in positions[: streamer.latency + 3]]
     final = [f for o in out for f in o[0]]
     assert len(final) >= 3 and all(np.isfinite(f.positions).all() for f in final)
+
+
+def test_new_rows_start_from_the_known_style_nearest_the_clips_offset() -> None:
+    from reslgan.train.add_style import start_styles
+
+    rows = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # G's posture rows of 3 known styles
+    offset = np.array([0.1, 0.9, 0.2])
+    assert start_styles(rows, offset, [0, 1, 2]) == [1]
+    assert start_styles(rows, offset, [0, 2]) == [2]  # a style being relearnt (--replace) is no start
+    assert start_styles(rows, offset, [0, 1, 2], "mean") == [0, 1, 2]
+    assert start_styles(np.zeros((3, 3)), offset, [0, 1, 2]) == [0, 1, 2]  # a model without a prior: the mean
+    with pytest.raises(ValueError, match="init must be 'nearest' or 'mean', got 'first'"):
+        start_styles(rows, offset, [0, 1], "first")
 
 
 def test_same_seed_same_weights(tiny_model: Path, shared_mocap: Path, tmp_path: Path, torch_one_thread) -> None:

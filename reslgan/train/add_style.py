@@ -7,8 +7,13 @@ so a known style's output cannot change (a test holds it), and a few clips canno
 
 - G's posture row is the clips' mean pose offset from the model's neutral windows moving at the same speed
   (``reslgan.posture``, as in training), and stays there by default (``posture_lr`` 0); its embedding and D's row
-  start at the mean of the known styles' rows and are learnt. Why fixed: learnt at the embedding's rate, the
-  posture row drifted from the clips' offset (cosine 0.98 to the style's offset over all its train clips) to
+  are learnt, starting from the rows of the known style whose posture row points most nearly the way the clips'
+  offset does (cosine; ``init="nearest"``, the default; ``"mean"``: the mean of the known styles' rows, and the
+  fallback for a model without a posture prior). Why nearest: from the mean of the known rows, youthful added to
+  the shared base without it (10 clips, draws 0 and 1) read pose-only youthful on 0.56 and 0.67 of the val
+  walks; started from the nearest known style's rows, 0.89 and 0.89 (docs/results.md, stop 23).
+  Why the posture row is fixed: learnt at the embedding's rate, the posture row drifted from the clips' offset
+  (cosine 0.98 to the style's offset over all its train clips) to
   0.79-0.89 and grew by half; on the val split (3 clips, 3 draws, docs/results.md) a fixed row raised feminine's
   pose-only SRA from 0.11 / 0.89 / 1.00 to 1.00 / 1.00 / 1.00 and lowered youthful's from 0.89 ×3 to
   0.67 / 0.78 / 0.89: better on the mean and on the worse style. ``posture_lr`` > 0 learns it too.
@@ -120,11 +125,12 @@ class AddStyleResult:
     margin_after: float
     posture_before: float  # share of the clips' mean pose offset the outputs reach (1 = all of it)
     posture_after: float
+    init_from: tuple[str, ...] = ()  # the known styles whose rows the new ones started from
 
     def summary(self) -> str:
         return (f"{self.path}: style {self.style!r} added from {len(self.clips.files)} clip(s), "
                 f"{self.clips.seconds:.1f} s of motion ({len(self.clips.windows)} windows), {self.steps} steps in "
-                f"{self.seconds:.0f} s\n"
+                f"{self.seconds:.0f} s, starting from the rows of {' + '.join(self.init_from) or '?'}\n"
                 f"  D's margin (clips minus outputs; 0 = D cannot tell them apart): {self.margin_before:.3f} at the "
                 f"start, {self.margin_after:.3f} at the end\n"
                 f"  posture reached (outputs' pose change over the clips' offset at the same speed; 1 = all): "
@@ -136,7 +142,7 @@ class _NewStyle(torch.nn.Module):
     """The model's G and D frozen, with one new row of G's embedding, G's posture prior and D's projection."""
 
     def __init__(self, record: ModelRecord, gen: dict, ref: dict, adaptation: Adaptation, index: int,
-                 prior: np.ndarray) -> None:  # fmt: skip
+                 prior: np.ndarray, start: Sequence[int]) -> None:  # fmt: skip
         super().__init__()
         self.g, self.r = torch_networks(record, gen, ref)
         self.g.requires_grad_(False)
@@ -145,11 +151,11 @@ class _NewStyle(torch.nn.Module):
         self.d.load_state_dict({k: torch.as_tensor(v) for k, v in adaptation.discriminator.items()})
         self.d.requires_grad_(False)
         self.index = index
-        known = [i for i in range(len(record.styles)) if i != index]
+        start = list(start)  # the known styles whose rows the new ones start from (their mean)
         g_emb, d_emb = self.g.style_embedding.weight, self.d.style_embedding.weight
-        self.g_embedding = torch.nn.Parameter(g_emb[known].mean(0).clone())
+        self.g_embedding = torch.nn.Parameter(g_emb[start].mean(0).clone())
         self.g_prior = torch.nn.Parameter(torch.as_tensor(prior, dtype=torch.float32).clone())
-        self.d_row = torch.nn.Parameter(d_emb[known].mean(0).clone())
+        self.d_row = torch.nn.Parameter(d_emb[start].mean(0).clone())
         cfg = record.config
         self.mode, self.sigma = record.refine_mode, record.smooth_sigma_frames
         self.keep_root = bool(record.generator_config.get("keep_root", False))
@@ -178,6 +184,21 @@ class _NewStyle(torch.nn.Module):
         return functional_call(self.d, table, (x, torch.full((len(x),), self.index, dtype=torch.long)))
 
 
+def start_styles(prior_rows: np.ndarray, offset: np.ndarray, known: Sequence[int], init: str = "nearest") -> list[int]:
+    """Which known styles' rows a new style's rows start from (module docstring): ``nearest``, the one whose posture
+    row (``prior_rows``, G's table) has the highest cosine with the clips' pose ``offset``; ``mean``, all of them.
+    ``nearest`` falls back to all when the known rows or the offset are zero (a model trained without a prior)."""
+    if init not in ("nearest", "mean"):
+        raise ValueError(f"init must be 'nearest' or 'mean', got {init!r}")
+    known = list(known)
+    rows = np.asarray(prior_rows, np.float64)[known, : len(offset)]
+    norms = np.linalg.norm(rows, axis=1) * np.linalg.norm(offset)
+    if init == "mean" or not (norms > 1e-12).any():
+        return known
+    cosine = np.where(norms > 1e-12, rows @ np.asarray(offset, np.float64) / np.maximum(norms, 1e-12), -np.inf)
+    return [known[int(np.argmax(cosine))]]
+
+
 def _posture_reached(out: torch.Tensor, x: torch.Tensor, offset: np.ndarray) -> float:
     change = (out[..., :N_POSE] - x[..., :N_POSE]).mean(dim=(0, 1)).detach().numpy().astype(np.float64)
     norm = float(offset @ offset)
@@ -189,12 +210,14 @@ def add_style(
     steps: int = ADD_STYLE_STEPS, seed: int = 0, lr: float = ADD_STYLE_LR, batch_size: int | None = None,
     posture_lr: float = ADD_STYLE_POSTURE_LR, skeleton: str | Path | dict = "auto",
     action: str = "walk", replace: bool = False, progress: bool = True, threads: int | None = None,
+    init: str = "nearest",
 ) -> AddStyleResult:  # fmt: skip
     """Write ``out_path``: the model of ``model_path`` with style ``name`` learnt from ``clips`` (module docstring).
 
     ``posture_lr``: the learning rate of the new posture row (0: fixed at the clips' offset, the module docstring).
     ``action``: what the clips show (a walk's pace becomes the style's ``--pace style``); ``replace``: relearn a
-    style the model already knows (its rows only). Raises ValueError naming the file or the clip on bad input.
+    style the model already knows (its rows only); ``init``: where the new rows start (``start_styles``).
+    Raises ValueError naming the file or the clip on bad input.
     """
     model_path, out_path = Path(model_path), Path(out_path)
     if steps < 1:
@@ -203,6 +226,8 @@ def add_style(
         raise ValueError(f"--lr must be > 0, got {lr}")
     if not (posture_lr >= 0):
         raise ValueError(f"--posture-lr must be >= 0, got {posture_lr}")
+    if init not in ("nearest", "mean"):
+        raise ValueError(f"init must be 'nearest' or 'mean', got {init!r}")
     name = str(name).strip()
     if not name or "/" in name:
         raise ValueError(f"--name must be a non-empty style name without '/', got {name!r}")
@@ -216,12 +241,12 @@ def add_style(
     style_clips = read_style_clips(clips, record.fps, window, skeleton)
     with torch_threads(threads):
         return _adapt(model_path, out_path, record, gen, ref, adaptation, name, style_clips, steps, seed, lr,
-                      posture_lr, batch_size, action, progress)  # fmt: skip
+                      posture_lr, batch_size, action, progress, init)  # fmt: skip
 
 
 def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref: dict, adaptation: Adaptation,
            name: str, style_clips: StyleClips, steps: int, seed: int, lr: float, posture_lr: float,
-           batch_size: int | None, action: str, progress: bool) -> AddStyleResult:  # fmt: skip
+           batch_size: int | None, action: str, progress: bool, init: str) -> AddStyleResult:  # fmt: skip
     t0 = time.perf_counter()
     torch.manual_seed(seed)
     rng = np.random.default_rng([seed, 15])
@@ -243,7 +268,8 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     if mode != "none":
         prior[:N_POSE] = offset
     index = record.styles.index(name) if name in record.styles else len(record.styles)
-    net = _NewStyle(record, gen, ref, adaptation, index, prior)
+    start = start_styles(gen["posture_prior"], offset, [i for i in range(len(record.styles)) if i != index], init)
+    net = _NewStyle(record, gen, ref, adaptation, index, prior, start)
     candidates = nearest_in_pool(desc_n, desc_r, k)  # (Nn, k) clip windows paired with each neutral window
     x_all, c_all, r_all = torch.from_numpy(neutral), torch.from_numpy(contacts_n), torch.from_numpy(real)
     # the content terms' weights are the model's; the feature match has weight 1 (it stands where adversarial was)
@@ -329,7 +355,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
                        [name])[name]  # fmt: skip
     added = dict(record.extra.get("added_styles", {}))
     added[name] = {"clips": style_clips.files, "windows": int(len(real)), "steps": steps, "seed": seed, "lr": lr,
-                   "posture_lr": posture_lr,
+                   "posture_lr": posture_lr, "init": init, "init_from": [record.styles[i] for i in start],
                    "batch_size": b, "action": action, "base_model": str(model_path),
                    "base_model_sha256": _sha256(model_path), "seconds": seconds, "margin": [margin0, margin1],
                    "posture_reached": [posture0, posture1]}  # fmt: skip
@@ -338,7 +364,8 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
                                 "extra": json.loads(json.dumps({**record.extra, "added_styles": added}))})  # fmt: skip
     save_model(out_path, new_record, new_gen, ref, Adaptation(new_d, adaptation.neutral, adaptation.contacts,
                                                               adaptation.actions))  # fmt: skip
-    return AddStyleResult(out_path, name, style_clips, steps, seconds, margin0, margin1, posture0, posture1)
+    return AddStyleResult(out_path, name, style_clips, steps, seconds, margin0, margin1, posture0, posture1,
+                          tuple(record.styles[i] for i in start))  # fmt: skip
 
 
 def _same_kind(actions: np.ndarray, action: str) -> np.ndarray:
