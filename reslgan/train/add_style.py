@@ -226,8 +226,6 @@ def add_style(
         raise ValueError(f"--lr must be > 0, got {lr}")
     if not (posture_lr >= 0):
         raise ValueError(f"--posture-lr must be >= 0, got {posture_lr}")
-    if init not in ("nearest", "mean"):
-        raise ValueError(f"init must be 'nearest' or 'mean', got {init!r}")
     name = str(name).strip()
     if not name or "/" in name:
         raise ValueError(f"--name must be a non-empty style name without '/', got {name!r}")
