@@ -5,7 +5,8 @@ contact segment of the INPUT (``features.foot_contacts``) locks that joint's hor
 where the output had it at the segment start, blending in and out over a few frames so the pin never
 jumps (given the input as ``reference``, the pin moves as the input's foot did since the segment
 start, so a planted foot keeps its natural roll and a clean input passes through unchanged; without
-it the pin is frozen). The leg then follows by analytic two-bone IK (hip fixed, knee in the plane
+it the pin is frozen; with it, a planted foot that stands more than 1 cm above or below the input's is also
+moved to within 1 cm of the input's height, so it touches the floor where the input's does). The leg then follows by analytic two-bone IK (hip fixed, knee in the plane
 the output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried
 with the ankle and turned towards its own pin. Only the legs move; everything else is the output unchanged.
 """
@@ -27,6 +28,8 @@ _LEGS = (
 assert tuple(leg[k] for leg in _LEGS for k in (2, 3)) == CONTACT_JOINTS
 #: The joints whose rotations the fix changes, parents first (``kinematics.refit_chain``): hip, knee, ankle.
 LEG_JOINTS = [j for leg in _LEGS for j in leg[:3]]
+#: A planted output joint up to this much (m) higher than the input's is left at its height (``height_drops``).
+LIFT_MARGIN_M = 0.01
 
 
 def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:
@@ -61,6 +64,29 @@ def pin_targets(
         pins[stronger] = pin if ref is None else pin[stronger]
         weights[stronger] = w[stronger]
     return pins, weights
+
+
+def height_offsets(
+    joint: np.ndarray, reference: np.ndarray, contact: np.ndarray, blend: int, margin_m: float
+) -> np.ndarray:
+    """How far (m, per frame) one planted output joint (T, 3) stands above the input's (T, 3): what to lower it by.
+
+    Per contact segment one constant: the joint's mean height over the segment above the input's (below: < 0),
+    shrunk towards 0 by ``margin_m`` (a foot within that of the input's height is left alone). Each frame takes
+    the value of the segment whose pin weight wins there (``pin_targets``: the same segments, ramps and rule);
+    the caller ramps it with that weight. Why constant: a foot moved by the same amount through its stance keeps
+    its own roll, and the swing between stances stays as G made it.
+    """
+    t = joint.shape[0]
+    offsets, weights, frames = np.zeros(t), np.zeros(t), np.arange(t)
+    for start, stop in contact_segments(contact):
+        mean = float(np.mean(joint[start:stop, 1] - reference[start:stop, 1]))
+        dist = np.maximum(start - frames, frames - (stop - 1)).clip(min=0)
+        ramp = np.clip(1.0 - dist / (blend + 1), 0.0, 1.0)
+        w = ramp * ramp * (3.0 - 2.0 * ramp)
+        stronger = w > weights
+        offsets[stronger], weights[stronger] = np.sign(mean) * max(0.0, abs(mean) - margin_m), w[stronger]
+    return offsets
 
 
 def two_bone_ik(
@@ -100,6 +126,7 @@ def fix_foot_contacts(
     blend_s: float = 0.2,
     *,
     reference: np.ndarray | None = None,
+    lift_margin_m: float = LIFT_MARGIN_M,
 ) -> np.ndarray:
     """Output positions (T, 21, 3) with the feet pinned during the input's contact segments.
 
@@ -108,7 +135,10 @@ def fix_foot_contacts(
     plants are what the style keeps). reference: the input's positions (T, 21, 3), optional: pins
     then follow the input foot's own motion within each contact (see ``pin_targets``); the contact
     detector's 0.5 m/s threshold lets planted joints of clean captures travel 2-9 cm in a segment
-    (CMU 12_01), which a frozen pin would undo. Vertical positions are left as they are. Bone lengths
+    (CMU 12_01), which a frozen pin would undo. With ``reference`` a planted joint more than ``lift_margin_m``
+    above or below the input's (its mean over the segment) is also moved by that excess (``height_offsets``):
+    G lifted a CMU performer's right foot 4-6 cm through its stances, so it hovered and never touched down
+    (docs/results.md, stop 24); without ``reference`` heights are left as they are. Bone lengths
     of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
     0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
     1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
@@ -137,6 +167,11 @@ def fix_foot_contacts(
         toe_share = (1.0 - w_a) * w_t
         shift = np.zeros_like(ankle)
         shift[:, [0, 2]] = w_a[:, None] * (pin_a - ankle[:, [0, 2]]) + toe_share[:, None] * (pin_t - toe[:, [0, 2]])
+        drop_t = np.zeros(len(toe))
+        if reference is not None:  # a planted foot above or below the input's is moved onto the input's floor
+            drop_a = height_offsets(ankle, ref_a, contacts[:, c_ankle], blend, lift_margin_m)
+            drop_t = height_offsets(toe, ref_t, contacts[:, c_toe], blend, lift_margin_m)
+            shift[:, 1] = -(w_a * drop_a + toe_share * drop_t)
         moved = (w_a > 0) | (w_t > 0)
         new_knee, new_ankle = two_bone_ik(hip, knee, ankle, ankle + shift)
         new_knee = np.where(moved[:, None], new_knee, knee)
@@ -145,6 +180,7 @@ def fix_foot_contacts(
         carried = toe + (new_ankle - ankle)
         wanted = carried.copy()
         wanted[:, [0, 2]] += w_t[:, None] * (pin_t - carried[:, [0, 2]])
+        wanted[:, 1] += w_t * (toe[:, 1] - drop_t - carried[:, 1])
         foot = toe - ankle
         length = np.linalg.norm(foot, axis=-1, keepdims=True)
         direction = wanted - new_ankle

@@ -104,12 +104,45 @@ def arc_length_path_error(reference: np.ndarray, output: np.ndarray, n: int = 20
     return float(np.linalg.norm(a - b, axis=1).mean())
 
 
-def touchdown_order(contacts: np.ndarray) -> str:
-    """The sequence of foot touch-downs of contacts (T, 4) (LeftFoot, LeftToeBase, RightFoot, RightToeBase):
-    ``L``/``R`` for each frame a foot goes from no contact to contact, in time order, repeats merged."""
+#: Touch-downs this close (s) to either end of the input are left out of ``order_kept``: whether a foot lands at
+#: the first frame or was already down is where the clip was cut (and where the speed is a one-sided difference),
+#: not a change of the step order. Steps take about 0.5 s, so 0.1 s never hides a whole step.
+TOUCHDOWN_EDGE_S = 0.1
+
+
+def touchdowns(contacts: np.ndarray, factor: float = 1.0) -> list[tuple[float, str]]:
+    """The foot touch-downs of contacts (T, 4) (LeftFoot, LeftToeBase, RightFoot, RightToeBase) as
+    ``(frame, "L" | "R")`` in time order: each frame a foot (ankle or toe) goes from no contact to contact.
+    ``factor``: the clip was played at this speed (``warp``), so its frame k is frame ``k * factor`` of the
+    unwarped clip, and the frames are given in the unwarped clip's time."""
     c = np.asarray(contacts) > 0.5
     feet = np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
     down = feet[1:] & ~feet[:-1]
-    events = [("L" if j == 0 else "R") for t, j in zip(*np.nonzero(down), strict=True)]
-    merged = [e for k, e in enumerate(events) if k == 0 or e != events[k - 1]]
-    return "".join(merged)
+    return [((t + 1) * factor, "L" if j == 0 else "R") for t, j in zip(*np.nonzero(down), strict=True)]
+
+
+def _merged(events: Sequence[tuple[float, str]]) -> str:
+    feet = [foot for _, foot in events]
+    return "".join(f for k, f in enumerate(feet) if k == 0 or f != feet[k - 1])
+
+
+def touchdown_order(contacts: np.ndarray) -> str:
+    """The sequence of foot touch-downs of contacts (T, 4), ``L``/``R`` in time order, repeats merged."""
+    return _merged(touchdowns(contacts))
+
+
+def order_kept(reference: np.ndarray, output: np.ndarray, factor: float, fps: float,
+               edge_s: float = TOUCHDOWN_EDGE_S) -> bool:  # fmt: skip
+    """Whether the output's feet touch down in the input's order: contacts (T, 4) of the input and (T', 4) of
+    its stylisation played at ``factor`` times the speed.
+
+    Compared over the same stretch of the walk: the input's touch-downs more than ``edge_s`` from either end,
+    and the output's touch-downs from ``edge_s`` before the first of those to ``edge_s`` after the last.
+    """
+    edge, end = edge_s * fps, len(reference) - 1
+    ref, out = touchdowns(reference), touchdowns(output, factor)
+    inner = [e for e in ref if edge <= e[0] <= end - edge]
+    if not inner:
+        return _merged(ref) == _merged(out)
+    seen = [e for e in out if inner[0][0] - edge <= e[0] <= inner[-1][0] + edge]
+    return _merged(inner) == _merged(seen)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from reslgan.pace import arc_length_path_error, pace_factor, style_paces, touchdown_order, warp
+from reslgan.pace import arc_length_path_error, order_kept, pace_factor, style_paces, touchdown_order, touchdowns, warp
 
 
 def _walk(t: int = 241, fps: float = 60.0) -> np.ndarray:
@@ -38,6 +38,35 @@ def test_touchdowns_are_listed_in_time_order_and_survive_a_warp() -> None:
     assert touchdown_order(c) == "LRL"
     slow = np.repeat(c, 2, axis=0)
     assert touchdown_order(slow) == "LRL"
+
+
+def _steps(first: str, starts: list[int], frames: int, length: int = 20) -> np.ndarray:
+    """Contacts (T, 4) of alternating steps: foot ``first`` lands at ``starts[0]``, the other at ``starts[1]``..."""
+    c = np.zeros((frames, 4))
+    for k, t in enumerate(starts):
+        column = 0 if (k % 2 == 0) == (first == "L") else 2
+        c[max(t, 0): t + length, column] = 1
+    return c
+
+
+def test_order_kept_compares_the_same_stretch_of_the_walk() -> None:
+    fps = 60.0
+    walk = _steps("L", [1, 31, 61, 91, 121, 151], 180)  # the first step lands at frame 1, the last 29 before the end
+    assert touchdown_order(walk) == "LRLRLR"
+    # the clip cut a frame earlier in the step: the left foot is down at frame 0, so it never "touches down"
+    cut = _steps("L", [-3, 31, 61, 91, 121, 151], 180)
+    assert touchdown_order(cut) == "RLRLR"
+    assert order_kept(walk, cut, 1.0, fps)
+    # played at half speed, the same steps: frame k of the slow clip is frame k / 2 of the input
+    slow = np.repeat(walk, 2, axis=0)
+    assert [t for t, _ in touchdowns(slow, 0.5)] == [1.0, 31.0, 61.0, 91.0, 121.0, 151.0]
+    assert order_kept(walk, slow, 0.5, fps)
+    # a right step in the middle of the walk that never lands (a hovering foot) is a change of order
+    hover = walk.copy()
+    hover[91:111, 2] = 0
+    assert touchdown_order(hover) == "LRLR" and not order_kept(walk, hover, 1.0, fps)
+    # so is a walk that starts on the other foot
+    assert not order_kept(walk, _steps("R", [1, 31, 61, 91, 121, 151], 180), 1.0, fps)
 
 
 def test_pace_words_numbers_and_errors() -> None:

@@ -31,11 +31,13 @@ def _rows(**reslgan) -> dict:
 
 
 def test_goals_table_is_the_issue_list() -> None:
-    assert [g.key for g in GOALS] == ["style", "style_pose", "action", "fmd", "path", "skating", "jitter", "bones"]
+    assert [g.key for g in GOALS] == ["style", "style_pose", "action", "fmd", "path", "skating", "jitter", "bones",
+                                     "contacts"]
     by = {g.key: g for g in GOALS}
     assert by["style"].threshold == 0.90 and by["style"].comparison == ">=" and by["style"].unit == "%"
     assert by["skating"].reference == {"columns": ["skating_real", "skating_input"], "combine": "max"}
     assert by["path"].threshold == 0.05 and by["bones"].threshold == 1e-6
+    assert by["contacts"].threshold == 0.95 and by["contacts"].comparison == ">="
 
 
 def test_goals_judge_thresholds_and_references() -> None:

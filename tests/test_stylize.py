@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from reslgan import batch, bvh, features, footfix, stylize
+from reslgan.evaluate import metrics
 from reslgan.kinematics import motion_positions
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 
@@ -222,6 +223,34 @@ def test_fix_foot_contacts_on_constructed_skating() -> None:
     np.testing.assert_array_equal(fixed[:, others], sliding[:, others])
     # the planted toes stay within a millimetre of where they started
     assert np.abs(fixed[:, [4, 8]][:, :, [0, 2]] - fixed[:1, [4, 8]][:, :, [0, 2]]).max() < 1e-3
+
+
+def test_fix_foot_contacts_sets_a_hovering_planted_foot_down_on_the_inputs_floor() -> None:
+    """A network output whose right foot hovers 7 cm above the floor while the input's stands (what G did to a
+    CMU performer's right leg): with the input as reference the planted joints come down to within the margin of
+    the input's heights, so the output's foot is in contact where the input's is; without it they stay up."""
+    clean = _standing_sway()
+    contacts = features.foot_contacts(clean, FPS)
+    hover = clean.copy()
+    knee, ankle = footfix.two_bone_ik(clean[:, 5], clean[:, 6], clean[:, 7], clean[:, 7] + [0.0, 0.07, 0.0])
+    hover[:, 6], hover[:, 7], hover[:, 8] = knee, ankle, clean[:, 8] + (ankle - clean[:, 7])
+    floor = (clean[:, 3, 1].min(), clean[:, 4, 1].min())
+    assert features.foot_contacts(hover, FPS, rest_heights=floor)[:, 2:].max() == 0  # the right foot never stands
+    fixed = footfix.fix_foot_contacts(hover, contacts, FPS, reference=clean)
+    # the input's heights, up to the margin left alone (1 cm)
+    np.testing.assert_allclose(fixed[:, [7, 8], 1] - clean[:, [7, 8], 1], footfix.LIFT_MARGIN_M, atol=1e-6)
+    np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(hover), atol=1e-9)
+    np.testing.assert_array_equal(features.foot_contacts(fixed, FPS), contacts)
+    assert metrics.contacts_kept(clean, hover, FPS) == pytest.approx(0.5, abs=0.01)  # one foot of two stands
+    assert metrics.contacts_kept(clean, fixed, FPS) == 1.0
+    # a foot 5 mm above the input's, within the margin, keeps its height
+    knee, ankle = footfix.two_bone_ik(clean[:, 5], clean[:, 6], clean[:, 7], clean[:, 7] + [0.0, 0.005, 0.0])
+    near = clean.copy()
+    near[:, 6], near[:, 7], near[:, 8] = knee, ankle, clean[:, 8] + (ankle - clean[:, 7])
+    kept = footfix.fix_foot_contacts(near, contacts, FPS, reference=clean)
+    np.testing.assert_allclose(kept[:, [7, 8], 1], near[:, [7, 8], 1], atol=1e-9)
+    frozen = footfix.fix_foot_contacts(hover, contacts, FPS)  # no reference: only horizontal pins
+    np.testing.assert_allclose(frozen[:, [7, 8], 1] - clean[:, [7, 8], 1], 0.07, atol=1e-3)
 
 
 @pytest.mark.shared

@@ -26,7 +26,7 @@ SUMMARY_COLUMNS = ("method", "style", "group", "n", "SRA", "SRA_pose", "CRA", "F
 GROUPS = ("walk+turn", "run", "all")
 #: The numbers the headline table shows per method and group.
 HEADLINE = ("SRA", "SRA_pose", "CRA", "FMD", "traj_end_err_m", "skating_ratio", "skating_input", "jitter",
-            "jitter_input", "jitter_ratio")  # fmt: skip
+            "jitter_input", "jitter_ratio", "contacts_kept")  # fmt: skip
 
 
 def finite(values: Sequence[float]) -> np.ndarray:
@@ -111,7 +111,7 @@ def headline_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> li
     return out
 
 
-HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:], "jitter_real")
+HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:9], "jitter_real", *HEADLINE[9:])
 
 
 PER_STYLE_COLUMNS = ("group", "style", "method", "n", "SRA", "SRA_pose", "FMD", "FMD_vs_identity")

@@ -70,3 +70,10 @@ goals:
     threshold: 1.0e-6
     goal: "≤ 1e-6 m"
     unit: "m"
+  - key: contacts
+    label: feet planted where the input's are (share of its planted frames)
+    column: contacts_kept
+    comparison: ">="
+    threshold: 0.95
+    goal: "≥ 95 %"
+    unit: "%"

@@ -24,7 +24,8 @@ from reslgan.pace import action_group
 CONTENT_COLUMNS = ("traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err")
 ROW_COLUMNS = (
     "method", "style", "clip", "action", "group", "frames", *CONTENT_COLUMNS, "jitter", "jitter_input",
-    "jitter_ratio", "skating_ratio", "skating_before_fix", "skating_input", "slide_speed_mps", "raw_bone_err_max",
+    "jitter_ratio", "skating_ratio", "skating_before_fix", "skating_input", "contacts_kept", "slide_speed_mps",
+    "raw_bone_err_max",
     "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct", "pred_style_pose",
     "style_pose_correct", "pred_action", "action_correct", "gram_dist", "spectral_dist", "ms", "fps", "error",
 )  # fmt: skip
@@ -122,6 +123,7 @@ class Measurer:
         if content:
             row.update(metrics.content_errors(clip.positions, out.final, self.fps, self.window_s))
             row["jitter_input"], row["skating_input"] = self._input_figures(clip)
+            row["contacts_kept"] = metrics.contacts_kept(clip.positions, out.final, self.fps)
         row["jitter"] = metrics.jitter(out.final, self.fps)
         row["jitter_ratio"] = row["jitter"] / row["jitter_input"] if content else math.nan
         row["raw_bone_err_max"], row["raw_bone_err_mean"] = metrics.bone_length_error(out.raw)

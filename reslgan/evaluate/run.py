@@ -393,8 +393,9 @@ class _Evaluation:
                                              contacts=feat.foot_contacts(result.input, fps))  # fmt: skip
                 row = measure("reslgan@pace", style, warped, Output(result.final, result.projected, result.raw))
                 row["path_err_m"] = pace.arc_length_path_error(clip.positions, result.final)
-                row["order_kept"] = float(pace.touchdown_order(feat.foot_contacts(clip.positions, fps))
-                                          == pace.touchdown_order(feat.foot_contacts(result.final, fps)))  # fmt: skip
+                row["order_kept"] = float(pace.order_kept(feat.foot_contacts(clip.positions, fps),
+                                                          feat.foot_contacts(result.final, fps),
+                                                          pace.pace_factor("style", style, model.paces), fps))
                 srows.append(row)
             rows.append(aggregate.pace_row(style, pace.pace_factor("style", style, model.paces), srows))
         return rows
