@@ -289,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")
     p.add_argument("--fix-feet", action=argparse.BooleanOptionalAction, default=True,
-                   help="lock the feet during the input's contacts (default on; --no-fix-feet to turn it off)")
+                   help="lock the feet during the input's contacts, on its floor (default on; --no-fix-feet: off)")
     p.add_argument("--jobs", "-j", type=int, default=min(2, os.cpu_count() or 1),
                    help="worker processes for several inputs (default: 2, or 1 on a 1-CPU machine); the files are "
                    "the same for any number")

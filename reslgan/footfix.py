@@ -5,10 +5,11 @@ contact segment of the INPUT (``features.foot_contacts``) locks that joint's hor
 where the output had it at the segment start, blending in and out over a few frames so the pin never
 jumps (given the input as ``reference``, the pin moves as the input's foot did since the segment
 start, so a planted foot keeps its natural roll and a clean input passes through unchanged; without
-it the pin is frozen; with it, a planted foot that stands more than 1 cm above or below the input's is also
-moved to within 1 cm of the input's height, so it touches the floor where the input's does). The leg then follows by analytic two-bone IK (hip fixed, knee in the plane
-the output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried
-with the ankle and turned towards its own pin. Only the legs move; everything else is the output unchanged.
+it the pin is frozen). With the reference, a planted foot more than 1 cm above or below the input's is
+also moved to within 1 cm of the input's height, so it touches the floor where the input's does. The leg
+then follows by analytic two-bone IK (hip fixed, knee in the plane the output's knee chose), so the thigh
+and shin keep their lengths exactly and the toe is carried with the ankle and turned towards its own pin.
+Only the legs move; everything else is the output unchanged.
 """
 
 from __future__ import annotations
