@@ -29,7 +29,7 @@ _LEGS = (
 assert tuple(leg[k] for leg in _LEGS for k in (2, 3)) == CONTACT_JOINTS
 #: The joints whose rotations the fix changes, parents first (``kinematics.refit_chain``): hip, knee, ankle.
 LEG_JOINTS = [j for leg in _LEGS for j in leg[:3]]
-#: A planted output joint up to this much (m) higher than the input's is left at its height (``height_drops``).
+#: A planted output joint within this much (m) of the input's height is left at its height (``height_offsets``).
 LIFT_MARGIN_M = 0.01
 
 
@@ -40,30 +40,40 @@ def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
 
 
+def segment_weights(contact: np.ndarray, blend: int) -> tuple[list[tuple[int, int]], np.ndarray, np.ndarray]:
+    """The contact segments of a (T,) 0/1 column, and per frame which segment holds it (index, -1 for none) and
+    how strongly (0..1): 1 inside a segment, ramping down (smoothstep) over ``blend`` frames either side; where
+    the ramps of two segments overlap, the stronger one holds the frame. The pins and the height offsets share it.
+    """
+    t = len(contact)
+    owner, weights, frames = np.full(t, -1), np.zeros(t), np.arange(t)
+    segments = contact_segments(contact)
+    for k, (start, stop) in enumerate(segments):
+        dist = np.maximum(start - frames, frames - (stop - 1)).clip(min=0)  # frames outside [start, stop)
+        ramp = np.clip(1.0 - dist / (blend + 1), 0.0, 1.0)
+        w = ramp * ramp * (3.0 - 2.0 * ramp)
+        stronger = w > weights
+        owner[stronger], weights[stronger] = k, w[stronger]
+    return segments, owner, weights
+
+
 def pin_targets(
     positions: np.ndarray, contact: np.ndarray, blend: int, reference: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Horizontal pin positions (T, 2) [x, z] and pin weights (T,) in [0, 1] for one joint (T, 3).
 
     Inside a segment the weight is 1 and the pin is the joint's position at the segment start; it ramps
-    down (smoothstep) over ``blend`` frames either side. Where ramps of two segments overlap, the
-    stronger one wins. With ``reference`` (T, 3), the same joint in the input motion, the pin moves as
-    the reference moved since the segment start: the output foot keeps the input's own small roll and
-    settle during a contact instead of being frozen (a clean input then passes through unchanged).
+    down over ``blend`` frames either side (``segment_weights``). With ``reference`` (T, 3), the same joint in
+    the input motion, the pin moves as the reference moved since the segment start: the output foot keeps the
+    input's own small roll and settle during a contact instead of being frozen (a clean input then passes
+    through unchanged).
     """
-    t = positions.shape[0]
-    pins = np.zeros((t, 2))
-    weights = np.zeros(t)
-    frames = np.arange(t)
+    pins = np.zeros((positions.shape[0], 2))
+    segments, owner, weights = segment_weights(contact, blend)
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)[:, [0, 2]]
-    for start, stop in contact_segments(contact):
-        pin = positions[start, [0, 2]] if ref is None else positions[start, [0, 2]] + ref - ref[start]
-        dist = np.maximum(start - frames, frames - (stop - 1)).clip(min=0)  # frames outside [start, stop)
-        ramp = np.clip(1.0 - dist / (blend + 1), 0.0, 1.0)
-        w = ramp * ramp * (3.0 - 2.0 * ramp)
-        stronger = w > weights
-        pins[stronger] = pin if ref is None else pin[stronger]
-        weights[stronger] = w[stronger]
+    for k, (start, _) in enumerate(segments):
+        held = owner == k
+        pins[held] = positions[start, [0, 2]] if ref is None else (positions[start, [0, 2]] + ref - ref[start])[held]
     return pins, weights
 
 
@@ -73,20 +83,15 @@ def height_offsets(
     """How far (m, per frame) one planted output joint (T, 3) stands above the input's (T, 3): what to lower it by.
 
     Per contact segment one constant: the joint's mean height over the segment above the input's (below: < 0),
-    shrunk towards 0 by ``margin_m`` (a foot within that of the input's height is left alone). Each frame takes
-    the value of the segment whose pin weight wins there (``pin_targets``: the same segments, ramps and rule);
-    the caller ramps it with that weight. Why constant: a foot moved by the same amount through its stance keeps
-    its own roll, and the swing between stances stays as G made it.
+    shrunk towards 0 by ``margin_m`` (a foot within that of the input's height is left alone), on the frames the
+    segment holds (``segment_weights``, as the pins); the caller ramps it with the pin weight. Why constant: a
+    foot moved by the same amount through its stance keeps its own roll, and the swing stays as G made it.
     """
-    t = joint.shape[0]
-    offsets, weights, frames = np.zeros(t), np.zeros(t), np.arange(t)
-    for start, stop in contact_segments(contact):
+    offsets = np.zeros(joint.shape[0])
+    segments, owner, _ = segment_weights(contact, blend)
+    for k, (start, stop) in enumerate(segments):
         mean = float(np.mean(joint[start:stop, 1] - reference[start:stop, 1]))
-        dist = np.maximum(start - frames, frames - (stop - 1)).clip(min=0)
-        ramp = np.clip(1.0 - dist / (blend + 1), 0.0, 1.0)
-        w = ramp * ramp * (3.0 - 2.0 * ramp)
-        stronger = w > weights
-        offsets[stronger], weights[stronger] = np.sign(mean) * max(0.0, abs(mean) - margin_m), w[stronger]
+        offsets[owner == k] = np.sign(mean) * max(0.0, abs(mean) - margin_m)
     return offsets
 
 
@@ -168,7 +173,6 @@ def fix_foot_contacts(
         toe_share = (1.0 - w_a) * w_t
         shift = np.zeros_like(ankle)
         shift[:, [0, 2]] = w_a[:, None] * (pin_a - ankle[:, [0, 2]]) + toe_share[:, None] * (pin_t - toe[:, [0, 2]])
-        drop_t = np.zeros(len(toe))
         if reference is not None:  # a planted foot above or below the input's is moved onto the input's floor
             drop_a = height_offsets(ankle, ref_a, contacts[:, c_ankle], blend, lift_margin_m)
             drop_t = height_offsets(toe, ref_t, contacts[:, c_toe], blend, lift_margin_m)
@@ -181,7 +185,8 @@ def fix_foot_contacts(
         carried = toe + (new_ankle - ankle)
         wanted = carried.copy()
         wanted[:, [0, 2]] += w_t[:, None] * (pin_t - carried[:, [0, 2]])
-        wanted[:, 1] += w_t * (toe[:, 1] - drop_t - carried[:, 1])
+        if reference is not None:
+            wanted[:, 1] += w_t * (toe[:, 1] - drop_t - carried[:, 1])
         foot = toe - ankle
         length = np.linalg.norm(foot, axis=-1, keepdims=True)
         direction = wanted - new_ankle
