@@ -286,6 +286,40 @@ def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
         stylize.stylize_clip(SlidingModel(), clean, 30.0, "slide")
 
 
+@pytest.mark.shared
+def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> None:
+    """A stand-in network that lifts the right leg 6 cm through the whole real CMU walk (what G did to a CMU
+    performer): before the fix the right foot keeps under half of the input's planted frames, after it (through
+    stylize_clip, the CLI's and the evaluation's path) nearly all of them, with exact bones and the touch-down
+    order of the input."""
+    from reslgan import pace
+
+    target, _ = stylize.read_input(shared_mocap / CMU_WALK, FPS)
+    clean = target.positions
+
+    class LiftingModel:
+        styles, fps, paces = ["lift"], FPS, {}
+
+        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
+            out = []
+            for f in clips:
+                p = features.decode(f, FPS)
+                knee, ankle = footfix.two_bone_ik(p[:, 5], p[:, 6], p[:, 7], p[:, 7] + [0.0, 0.06, 0.0])
+                p[:, 8] += ankle - p[:, 7]
+                p[:, 6], p[:, 7] = knee, ankle
+                out.append(features.encode(p, FPS))
+            return out
+
+    lifted = stylize.stylize_clip(LiftingModel(), clean, FPS, "lift", fix_feet=False)
+    fixed = stylize.stylize_clip(LiftingModel(), clean, FPS, "lift", fix_feet=True)
+    assert metrics.contacts_kept(clean, lifted.final, FPS) < 0.6  # the left foot alone: 0.50
+    assert metrics.contacts_kept(clean, fixed.final, FPS) > 0.99  # 1.00
+    assert stylize.bone_length_error(fixed.final) < 1e-9
+    contacts = features.foot_contacts(clean, FPS)
+    assert pace.order_kept(contacts, features.foot_contacts(fixed.final, FPS), 1.0, FPS)
+    assert not pace.order_kept(contacts, features.foot_contacts(lifted.final, FPS), 1.0, FPS)
+
+
 # ------------------------------------------------------------------------------------ one path, batches
 
 
