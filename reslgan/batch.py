@@ -184,7 +184,7 @@ def _progress(total: int, show: bool):
 
 
 LIBRARY_FIELDS = ("input", "style", "output", "frames", "fps", "family", "raw_bone_error_m", "skating_input",
-                  "skating_before", "skating_after")  # fmt: skip
+                  "skating_before", "skating_after", "contacts_kept")  # fmt: skip
 
 
 def stylize_library(

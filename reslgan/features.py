@@ -292,6 +292,24 @@ def foot_contacts(positions: np.ndarray, fps: float, height_m: float = CONTACT_H
     return (low & slow).astype(np.float32)
 
 
+def contacts_kept(reference: np.ndarray, output: np.ndarray, fps: float) -> float:
+    """Share of the input's planted frames where the output's same foot is planted too (ankle or toe in contact,
+    ``foot_contacts``, both clips measured from the input's floor: the output walks on the same floor).
+    What skating cannot see: a foot that hovers where the input's stands. NaN when the input never plants a foot.
+    """
+    ref_p, out_p = _check_positions(reference), _check_positions(output)
+    if ref_p.shape != out_p.shape:
+        raise ValueError(f"the clips must have the same shape, got {ref_p.shape} and {out_p.shape}")
+    rest = (estimate_floor(ref_p, ANKLES), estimate_floor(ref_p, TOES))
+
+    def planted(p: np.ndarray) -> np.ndarray:
+        c = foot_contacts(p, fps, rest_heights=rest) > 0.5
+        return np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
+
+    ref, out = planted(ref_p), planted(out_p)
+    return float((ref & out).sum() / ref.sum()) if ref.any() else float("nan")
+
+
 def skating(positions: np.ndarray, fps: float, height_m: float = 0.05, speed_mps: float = 0.5,
             floor: float | None = None, foot: str = "toe",
             ankle_floor: float | None = None) -> tuple[float, float]:

@@ -52,6 +52,7 @@ class StylizeReport:
     skating_input: float  # skating ratio of the (retargeted) input
     skating_before: float  # skating ratio of the stylised motion before the foot fix
     skating_after: float | None = None  # after the foot fix (None when it was turned off)
+    contacts_kept: float = float("nan")  # share of the input's planted-foot frames where the output's is planted
     dropped_tpose: bool = False
     previews: list[str] = field(default_factory=list)
 
@@ -65,6 +66,7 @@ class StylizeReport:
             f"  foot skating ratio: input {self.skating_input:.3f}, output {self.skating_before:.3f}"
             + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
                " (foot fix off)"),
+            f"  feet planted where the input's are: {self.contacts_kept:.1%} of its planted frames",
         ]  # fmt: skip
         lines += [f"  preview: {p}" for p in self.previews]
         return "\n".join(lines)
@@ -268,7 +270,8 @@ def clip_report(
         fps=float(motion.fps), seconds=seconds, raw_bone_error_m=bone_length_error(clip.raw),
         skating_input=features.skating(clip.input, model_fps)[0],
         skating_before=features.skating(clip.projected, model_fps)[0],
-        skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None, dropped_tpose=dropped,
+        skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None,
+        contacts_kept=features.contacts_kept(clip.input, clip.final, model_fps), dropped_tpose=dropped,
         previews=previews,
     )  # fmt: skip
 

@@ -66,7 +66,9 @@ def test_stylize_file_writes_canonical_bvh(tiny_model: Path, shared_mocap: Path,
     assert stylize.bone_length_error(motion_positions(clip.motion(FPS))) < 1e-9
     assert report.frames == len(expected) and report.fps == FPS and report.seconds > 0
     assert 0.0 <= report.skating_after <= 1.0 and 0.0 <= report.skating_before <= 1.0
+    assert report.contacts_kept == features.contacts_kept(clip.input, clip.final, FPS) and report.contacts_kept > 0.5
     assert "tired" in report.summary() and str(out) in report.summary()
+    assert f"feet planted where the input's are: {report.contacts_kept:.1%}" in report.summary()
 
 
 @pytest.mark.shared

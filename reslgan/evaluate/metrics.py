@@ -147,21 +147,9 @@ def skating(
 
 
 def contacts_kept(reference: np.ndarray, output: np.ndarray, fps: float) -> float:
-    """Share of the input's planted frames where the output's same foot is planted too (ankle or toe in contact,
-    ``features.foot_contacts``, both clips measured from the input's floor: the output walks on the same floor).
-    What skating cannot see: a foot that hovers where the input's stands. NaN when the input never plants a foot.
-    """
-    ref_p, out_p = np.asarray(reference, dtype=np.float64), np.asarray(output, dtype=np.float64)
-    if ref_p.shape != out_p.shape:
-        raise ValueError(f"the clips must have the same shape, got {ref_p.shape} and {out_p.shape}")
-    rest = (feat.estimate_floor(ref_p, feat.ANKLES), feat.estimate_floor(ref_p, feat.TOES))
-
-    def planted(p: np.ndarray) -> np.ndarray:
-        c = feat.foot_contacts(p, fps, rest_heights=rest) > 0.5
-        return np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
-
-    ref, out = planted(ref_p), planted(out_p)
-    return float((ref & out).sum() / ref.sum()) if ref.any() else float("nan")
+    """Share of the input's planted-foot frames where the output's foot is planted too (``features.contacts_kept``,
+    the number ``reslgan stylize`` prints)."""
+    return feat.contacts_kept(np.asarray(reference, np.float64), np.asarray(output, np.float64), fps)
 
 
 def key_joints(style: str, table: Mapping[str, Sequence[str]] | None = None) -> tuple[int, ...]:
