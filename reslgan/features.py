@@ -301,13 +301,15 @@ def contacts_kept(reference: np.ndarray, output: np.ndarray, fps: float) -> floa
     if ref_p.shape != out_p.shape:
         raise ValueError(f"the clips must have the same shape, got {ref_p.shape} and {out_p.shape}")
     rest = (estimate_floor(ref_p, ANKLES), estimate_floor(ref_p, TOES))
-
-    def planted(p: np.ndarray) -> np.ndarray:
-        c = foot_contacts(p, fps, rest_heights=rest) > 0.5
-        return np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
-
-    ref, out = planted(ref_p), planted(out_p)
+    ref, out = (planted_feet(foot_contacts(p, fps, rest_heights=rest)) for p in (ref_p, out_p))
     return float((ref & out).sum() / ref.sum()) if ref.any() else float("nan")
+
+
+def planted_feet(contacts: np.ndarray) -> np.ndarray:
+    """(T, 2) bool, left and right: a foot is planted when its ankle or its toe is in contact (``foot_contacts``
+    columns LeftFoot, LeftToeBase, RightFoot, RightToeBase)."""
+    c = np.asarray(contacts) > 0.5
+    return np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
 
 
 def skating(positions: np.ndarray, fps: float, height_m: float = 0.05, speed_mps: float = 0.5,

@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from reslgan.features import HIPS, ROOT
+from reslgan.features import HIPS, ROOT, planted_feet
 
 #: ``--pace`` words: ``keep`` the input's timing, ``style`` the target style's pace; or a number (0.25..4).
 PACE_WORDS = ("keep", "style")
@@ -115,8 +115,7 @@ def touchdowns(contacts: np.ndarray, factor: float = 1.0) -> list[tuple[float, s
     ``(frame, "L" | "R")`` in time order: each frame a foot (ankle or toe) goes from no contact to contact.
     ``factor``: the clip was played at this speed (``warp``), so its frame k is frame ``k * factor`` of the
     unwarped clip, and the frames are given in the unwarped clip's time."""
-    c = np.asarray(contacts) > 0.5
-    feet = np.stack([c[:, 0] | c[:, 1], c[:, 2] | c[:, 3]], axis=1)
+    feet = planted_feet(contacts)
     down = feet[1:] & ~feet[:-1]
     return [((t + 1) * factor, "L" if j == 0 else "R") for t, j in zip(*np.nonzero(down), strict=True)]
 

@@ -25,9 +25,9 @@ CONTENT_COLUMNS = ("traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err"
 ROW_COLUMNS = (
     "method", "style", "clip", "action", "group", "frames", *CONTENT_COLUMNS, "jitter", "jitter_input",
     "jitter_ratio", "skating_ratio", "skating_before_fix", "skating_input", "contacts_kept", "slide_speed_mps",
-    "raw_bone_err_max",
-    "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct", "pred_style_pose",
-    "style_pose_correct", "pred_action", "action_correct", "gram_dist", "spectral_dist", "ms", "fps", "error",
+    "raw_bone_err_max", "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct",
+    "pred_style_pose", "style_pose_correct", "pred_action", "action_correct", "gram_dist", "spectral_dist", "ms",
+    "fps", "error",
 )  # fmt: skip
 TEXT_COLUMNS = ("method", "style", "clip", "action", "group", "pred_style", "pred_style_pose", "pred_action", "error")
 

@@ -149,7 +149,7 @@ def skating(
 def contacts_kept(reference: np.ndarray, output: np.ndarray, fps: float) -> float:
     """Share of the input's planted-foot frames where the output's foot is planted too (``features.contacts_kept``,
     the number ``reslgan stylize`` prints)."""
-    return feat.contacts_kept(np.asarray(reference, np.float64), np.asarray(output, np.float64), fps)
+    return feat.contacts_kept(reference, output, fps)
 
 
 def key_joints(style: str, table: Mapping[str, Sequence[str]] | None = None) -> tuple[int, ...]:

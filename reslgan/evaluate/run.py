@@ -385,7 +385,7 @@ class _Evaluation:
         walks = [c for c in clips if action_group(c.action) == "walk+turn"]
         rows = []
         for style in (s for s in self.styles if s in model.styles):
-            srows = []
+            srows, factor = [], pace.pace_factor("style", style, model.paces)
             for clip in walks:
                 result = self._produce("reslgan", clip, style, 0, 1.0, "style")
                 warped = dataclasses.replace(clip, name=f"{clip.name}@pace", positions=result.input,
@@ -394,10 +394,9 @@ class _Evaluation:
                 row = measure("reslgan@pace", style, warped, Output(result.final, result.projected, result.raw))
                 row["path_err_m"] = pace.arc_length_path_error(clip.positions, result.final)
                 row["order_kept"] = float(pace.order_kept(feat.foot_contacts(clip.positions, fps),
-                                                          feat.foot_contacts(result.final, fps),
-                                                          pace.pace_factor("style", style, model.paces), fps))
+                                                          feat.foot_contacts(result.final, fps), factor, fps))
                 srows.append(row)
-            rows.append(aggregate.pace_row(style, pace.pace_factor("style", style, model.paces), srows))
+            rows.append(aggregate.pace_row(style, factor, srows))
         return rows
 
     def _write_sample(self, clip: Clip, result: StylizedClip, method: str, style: str, gif: bool) -> Path | None:
