@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PER_STYLE_COLUMNS, seed_style_rows, write_seed_summary
+from reslgan.evaluate.aggregate import (
+    HEADLINE_COLUMNS,
+    PER_STYLE_COLUMNS,
+    seed_style_rows,
+    seed_table,
+    write_seed_summary,
+)
 from reslgan.evaluate.report import csv_text
 
 
@@ -39,3 +46,16 @@ def test_a_style_below_the_offset_baseline_is_named() -> None:
                  "FMD_vs_identity": 0.1}]}  # fmt: skip
     verdict = next(r for r in seed_style_rows(rows) if r["method"] == "reslgan")["verdict"]
     assert verdict == "not met: pose-only below offset (0.81)"
+
+
+def test_a_seed_evaluated_before_a_column_existed_reads_as_missing() -> None:
+    """A headline.csv from before contacts_kept (stop 24) beside a new one: the mean is the new seed's alone."""
+    old = {c: 0.5 for c in HEADLINE_COLUMNS if c != "contacts_kept"}
+    new = {c: 0.5 for c in HEADLINE_COLUMNS}
+    for row, kept in ((old, None), (new, 0.96)):
+        row.update(method="reslgan", group="walk+turn")
+        if kept is not None:
+            row["contacts_kept"] = kept
+    (table,) = seed_table({0: [old], 1: [new]})
+    assert table["contacts_kept"] == 0.96 and math.isnan(table["contacts_kept_ci95"])
+    assert table["SRA"] == 0.5 and table["SRA_ci95"] == 0.0

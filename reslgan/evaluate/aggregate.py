@@ -182,7 +182,8 @@ def seed_table(per_seed: Mapping[int, Sequence[Mapping]], confidence: float = 0.
     for method, group in keys:
         row: dict = {"method": method, "group": group, "seeds": len(per_seed)}
         for col in HEADLINE_COLUMNS[3:]:
-            values = finite([r[col] for rows in per_seed.values() for r in rows
+            # .get: a seed evaluated before a column existed (contacts_kept, stop 24) gives n/a, not an error
+            values = finite([r.get(col) for rows in per_seed.values() for r in rows
                              if r["method"] == method and r["group"] == group])  # fmt: skip
             row[col] = float(values.mean()) if values.size else math.nan
             if values.size >= 2:
