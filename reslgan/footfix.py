@@ -14,6 +14,8 @@ Only the legs move; everything else is the output unchanged.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from reslgan.skeleton import CANONICAL, CONTACT_JOINTS
@@ -40,10 +42,18 @@ def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
 
 
-def segment_weights(contact: np.ndarray, blend: int) -> tuple[list[tuple[int, int]], np.ndarray, np.ndarray]:
-    """The contact segments of a (T,) 0/1 column, and per frame which segment holds it (index, -1 for none) and
-    how strongly (0..1): 1 inside a segment, ramping down (smoothstep) over ``blend`` frames either side; where
-    the ramps of two segments overlap, the stronger one holds the frame. The pins and the height offsets share it.
+class Held(NamedTuple):
+    """Which contact segment holds each frame of one joint, and how strongly (``segment_weights``)."""
+
+    segments: list[tuple[int, int]]  # the contact segments, half-open frame ranges
+    owner: np.ndarray  # (T,) index into segments, -1 where none holds the frame
+    weights: np.ndarray  # (T,) 0..1
+
+
+def segment_weights(contact: np.ndarray, blend: int) -> Held:
+    """The contact segments of a (T,) 0/1 column, and per frame which segment holds it and how strongly: 1 inside
+    a segment, ramping down (smoothstep) over ``blend`` frames either side; where the ramps of two segments
+    overlap, the stronger one holds the frame. The pins and the height offsets share it.
     """
     t = len(contact)
     owner, weights, frames = np.full(t, -1), np.zeros(t), np.arange(t)
@@ -54,44 +64,37 @@ def segment_weights(contact: np.ndarray, blend: int) -> tuple[list[tuple[int, in
         w = ramp * ramp * (3.0 - 2.0 * ramp)
         stronger = w > weights
         owner[stronger], weights[stronger] = k, w[stronger]
-    return segments, owner, weights
+    return Held(segments, owner, weights)
 
 
-def pin_targets(
-    positions: np.ndarray, contact: np.ndarray, blend: int, reference: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Horizontal pin positions (T, 2) [x, z] and pin weights (T,) in [0, 1] for one joint (T, 3).
+def pin_targets(positions: np.ndarray, held: Held, reference: np.ndarray | None = None) -> np.ndarray:
+    """Horizontal pin positions (T, 2) [x, z] for one joint (T, 3); their weights are ``held.weights``.
 
-    Inside a segment the weight is 1 and the pin is the joint's position at the segment start; it ramps
-    down over ``blend`` frames either side (``segment_weights``). With ``reference`` (T, 3), the same joint in
-    the input motion, the pin moves as the reference moved since the segment start: the output foot keeps the
-    input's own small roll and settle during a contact instead of being frozen (a clean input then passes
-    through unchanged).
+    Inside a segment the pin is the joint's position at the segment start, ramping in and out with the weights
+    (``segment_weights``). With ``reference`` (T, 3), the same joint in the input motion, the pin moves as the
+    reference moved since the segment start: the output foot keeps the input's own small roll and settle during
+    a contact instead of being frozen (a clean input then passes through unchanged).
     """
     pins = np.zeros((positions.shape[0], 2))
-    segments, owner, weights = segment_weights(contact, blend)
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)[:, [0, 2]]
-    for k, (start, _) in enumerate(segments):
-        held = owner == k
-        pins[held] = positions[start, [0, 2]] if ref is None else (positions[start, [0, 2]] + ref - ref[start])[held]
-    return pins, weights
+    for k, (start, _) in enumerate(held.segments):
+        mine = held.owner == k
+        pins[mine] = positions[start, [0, 2]] if ref is None else (positions[start, [0, 2]] + ref - ref[start])[mine]
+    return pins
 
 
-def height_offsets(
-    joint: np.ndarray, reference: np.ndarray, contact: np.ndarray, blend: int, margin_m: float
-) -> np.ndarray:
+def height_offsets(joint: np.ndarray, reference: np.ndarray, held: Held, margin_m: float) -> np.ndarray:
     """How far (m, per frame) one planted output joint (T, 3) stands above the input's (T, 3): what to lower it by.
 
     Per contact segment one constant: the joint's mean height over the segment above the input's (below: < 0),
     shrunk towards 0 by ``margin_m`` (a foot within that of the input's height is left alone), on the frames the
-    segment holds (``segment_weights``, as the pins); the caller ramps it with the pin weight. Why constant: a
-    foot moved by the same amount through its stance keeps its own roll, and the swing stays as G made it.
+    segment holds (as the pins); the caller ramps it with the pin weight. Why constant: a foot moved by the same
+    amount through its stance keeps its own roll, and the swing stays as G made it.
     """
     offsets = np.zeros(joint.shape[0])
-    segments, owner, _ = segment_weights(contact, blend)
-    for k, (start, stop) in enumerate(segments):
+    for k, (start, stop) in enumerate(held.segments):
         mean = float(np.mean(joint[start:stop, 1] - reference[start:stop, 1]))
-        offsets[owner == k] = np.sign(mean) * max(0.0, abs(mean) - margin_m)
+        offsets[held.owner == k] = np.sign(mean) * max(0.0, abs(mean) - margin_m)
     return offsets
 
 
@@ -167,15 +170,16 @@ def fix_foot_contacts(
             continue
         ref_a = None if reference is None else reference[:, ankle_j]
         ref_t = None if reference is None else reference[:, toe_j]
-        pin_a, w_a = pin_targets(ankle, contacts[:, c_ankle], blend, ref_a)
-        pin_t, w_t = pin_targets(toe, contacts[:, c_toe], blend, ref_t)
+        held_a, held_t = segment_weights(contacts[:, c_ankle], blend), segment_weights(contacts[:, c_toe], blend)
+        pin_a, pin_t = pin_targets(ankle, held_a, ref_a), pin_targets(toe, held_t, ref_t)
+        w_a, w_t = held_a.weights, held_t.weights
         # Ankle displacement: its own pin, else (heel up, toe down) the toe pin's shift carries the ankle.
         toe_share = (1.0 - w_a) * w_t
         shift = np.zeros_like(ankle)
         shift[:, [0, 2]] = w_a[:, None] * (pin_a - ankle[:, [0, 2]]) + toe_share[:, None] * (pin_t - toe[:, [0, 2]])
         if reference is not None:  # a planted foot above or below the input's is moved onto the input's floor
-            drop_a = height_offsets(ankle, ref_a, contacts[:, c_ankle], blend, lift_margin_m)
-            drop_t = height_offsets(toe, ref_t, contacts[:, c_toe], blend, lift_margin_m)
+            drop_a = height_offsets(ankle, ref_a, held_a, lift_margin_m)
+            drop_t = height_offsets(toe, ref_t, held_t, lift_margin_m)
             shift[:, 1] = -(w_a * drop_a + toe_share * drop_t)
         moved = (w_a > 0) | (w_t > 0)
         new_knee, new_ankle = two_bone_ik(hip, knee, ankle, ankle + shift)

@@ -383,6 +383,7 @@ class _Evaluation:
             return []
         model, fps = self.trained["reslgan"], self.fps
         walks = [c for c in clips if action_group(c.action) == "walk+turn"]
+        input_contacts = {c.name: feat.foot_contacts(c.positions, fps) for c in walks}  # once per clip, not per style
         rows = []
         for style in (s for s in self.styles if s in model.styles):
             srows, factor = [], pace.pace_factor("style", style, model.paces)
@@ -393,7 +394,7 @@ class _Evaluation:
                                              contacts=feat.foot_contacts(result.input, fps))  # fmt: skip
                 row = measure("reslgan@pace", style, warped, Output(result.final, result.projected, result.raw))
                 row["path_err_m"] = pace.arc_length_path_error(clip.positions, result.final)
-                row["order_kept"] = float(pace.order_kept(feat.foot_contacts(clip.positions, fps),
+                row["order_kept"] = float(pace.order_kept(input_contacts[clip.name],
                                                           feat.foot_contacts(result.final, fps), factor, fps))
                 srows.append(row)
             rows.append(aggregate.pace_row(style, factor, srows))

@@ -268,6 +268,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     index = record.styles.index(name) if name in record.styles else len(record.styles)
     start = start_styles(gen["posture_prior"], offset, [i for i in range(len(record.styles)) if i != index], init)
     net = _NewStyle(record, gen, ref, adaptation, index, prior, start)
+    init_from = tuple(record.styles[i] for i in start)
     candidates = nearest_in_pool(desc_n, desc_r, k)  # (Nn, k) clip windows paired with each neutral window
     x_all, c_all, r_all = torch.from_numpy(neutral), torch.from_numpy(contacts_n), torch.from_numpy(real)
     # the content terms' weights are the model's; the feature match has weight 1 (it stands where adversarial was)
@@ -353,7 +354,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
                        [name])[name]  # fmt: skip
     added = dict(record.extra.get("added_styles", {}))
     added[name] = {"clips": style_clips.files, "windows": int(len(real)), "steps": steps, "seed": seed, "lr": lr,
-                   "posture_lr": posture_lr, "init": init, "init_from": [record.styles[i] for i in start],
+                   "posture_lr": posture_lr, "init": init, "init_from": list(init_from),
                    "batch_size": b, "action": action, "base_model": str(model_path),
                    "base_model_sha256": _sha256(model_path), "seconds": seconds, "margin": [margin0, margin1],
                    "posture_reached": [posture0, posture1]}  # fmt: skip
@@ -363,7 +364,7 @@ def _adapt(model_path: Path, out_path: Path, record: ModelRecord, gen: dict, ref
     save_model(out_path, new_record, new_gen, ref, Adaptation(new_d, adaptation.neutral, adaptation.contacts,
                                                               adaptation.actions))  # fmt: skip
     return AddStyleResult(out_path, name, style_clips, steps, seconds, margin0, margin1, posture0, posture1,
-                          tuple(record.styles[i] for i in start))  # fmt: skip
+                          init_from)  # fmt: skip
 
 
 def _same_kind(actions: np.ndarray, action: str) -> np.ndarray:
