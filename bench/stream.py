@@ -52,7 +52,7 @@ def main() -> None:
         print(f"clip: {clip_name}: {len(positions)} frames at {FPS:g} fps; model {args.model or 'untrained default'}, "
               f"style {style!r}; numpy {np.__version__}, 1 thread, load average {os.getloadavg()[0]:.2f}")
         model.refine_window, model.refine_hop = args.window, max(1, args.window // 2)
-        offline = stylize.stylize_clip(model, positions, FPS, style, fix_feet=False).final
+        offline = stylize.stylize_clip(model, positions, FPS, style, fix_feet=False, posture="keep").final
         for n in args.crowd:
             styles = [model.styles[k % len(model.styles)] for k in range(n)]
             styles[0] = style

@@ -16,6 +16,7 @@ from pathlib import Path
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
 from reslgan.pace import pace_factor
+from reslgan.posture import check_posture
 from reslgan.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
 
 #: Inputs per ``stylize_files`` call: enough clips for the batched networks, few enough to keep memory small.
@@ -67,11 +68,11 @@ def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[t
 
 def _stylize_chunk(
     model: TrainedModel, jobs: list[FileJob], skeleton: str | os.PathLike, fps: float | None, fix_feet: bool,
-    strength: float, pace: str | float,
+    strength: float, pace: str | float, posture: str,
 ) -> tuple[list[StylizeReport], list[tuple[str, str]]]:  # fmt: skip
     """``stylize_files`` of a chunk of inputs: the reports, and (input, one-line message) per failed input."""
     done, failed = stylize_files(model, jobs, skeleton=skeleton, fps=fps, fix_feet=fix_feet, strength=strength,
-                                 pace=pace)  # fmt: skip
+                                 pace=pace, posture=posture)  # fmt: skip
     messages = []
     for path, exc in failed:
         message = " ".join(str(exc).split())
@@ -106,6 +107,7 @@ def stylize_batch(
     jobs: int = 1,
     strength: float = 1.0,
     pace: str | float = "keep",
+    posture: str = "drop",
 ) -> BatchResult:
     """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
 
@@ -126,6 +128,7 @@ def stylize_batch(
     check_strength(strength)
     for style in styles:
         pace_factor(pace, style, loaded.paces)
+    check_posture(posture)
     files, bad = collect_inputs(list(inputs))
     result = BatchResult(failed=list(bad))
     for item in bad:
@@ -134,7 +137,8 @@ def stylize_batch(
     targets = output_paths(files, styles, Path(out_dir))
     jobs_ = [FileJob(path, {s: targets[(path, s)] for s in styles}) for path in files]
     chunk = max(1, min(CHUNK, -(-len(jobs_) // max(1, int(jobs)))))  # every worker gets work
-    tasks = [(jobs_[k : k + chunk], skeleton, fps, fix_feet, strength, pace) for k in range(0, len(jobs_), chunk)]
+    tasks = [(jobs_[k : k + chunk], skeleton, fps, fix_feet, strength, pace, posture)
+             for k in range(0, len(jobs_), chunk)]  # fmt: skip
     bar = _progress(len(files) * len(styles), progress)
 
     def collect(reports: list[StylizeReport], failures: list[tuple[str, str]]) -> None:
@@ -184,7 +188,7 @@ def _progress(total: int, show: bool):
 
 
 LIBRARY_FIELDS = ("input", "style", "output", "frames", "fps", "family", "raw_bone_error_m", "skating_input",
-                  "skating_before", "skating_after", "contacts_kept")  # fmt: skip
+                  "skating_before", "skating_after", "contacts_kept", "posture_m")  # fmt: skip
 
 
 def stylize_library(

@@ -117,7 +117,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     if single:
         report = stylize.stylize_file(
             args.model, styles[0], args.inputs[0], out, skeleton=args.skeleton, fix_feet=args.fix_feet,
-            preview=args.preview, fps=args.fps, strength=args.strength, pace=args.pace,
+            preview=args.preview, fps=args.fps, strength=args.strength, pace=args.pace, posture=args.posture,
         )  # fmt: skip
         print(report.summary())
         return 0
@@ -138,7 +138,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
 
     result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
                                    fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs,
-                                   strength=args.strength, pace=args.pace)  # fmt: skip
+                                   strength=args.strength, pace=args.pace, posture=args.posture)  # fmt: skip
     seconds = max(result.seconds, 1e-9)
     print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "
           f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.frames / model.fps / seconds:.0f}x "
@@ -285,6 +285,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="timing: keep the input's (default: its velocities are kept), 'style' to play the whole clip "
                         "at the style's walking pace measured on its training data (e.g. old ~0.7), or a playback "
                         "speed X; the path stays the same curve and the steps keep their order")
+    p.add_argument("--posture", choices=("drop", "keep"), default="drop",
+                   help="the input performer's own way of standing (its mean pose against the model's neutral walks "
+                        "at the same speed): 'drop' it so the output stands as the style does (default), or 'keep' it "
+                        "under the style's change. Offsets over 10 cm per joint are another motion and always kept")
     p.add_argument("--strength", type=float, default=1.0, metavar="S",
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")

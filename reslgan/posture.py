@@ -15,11 +15,13 @@ offset is what the style looks like at the input's speed; ``plain`` is the diffe
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from reslgan.features import N_POSE, ROOT
 from reslgan.pace import WALK_ACTIONS
+from reslgan.windows import window_starts
 
 #: How the offset is measured (the module docstring); ``none`` is no prior (a zero offset).
 POSTURE_PRIORS = ("none", "speed", "plain")
@@ -100,6 +102,14 @@ def window_posture_offsets(
     return out
 
 
+def _offset_from_pool(means: np.ndarray, desc: np.ndarray, pool_means: np.ndarray, pool_desc: np.ndarray,
+                      k: int) -> np.ndarray:  # fmt: skip
+    """The mean over windows (``means`` (n, 63), ``desc`` (n, 3)) of each window's mean pose minus that of the ``k``
+    pool windows whose root moves most alike: one posture offset (63,)."""
+    near = nearest_in_pool(desc, pool_desc, min(k, len(pool_desc)))  # (n, k)
+    return (means - pool_means[near].mean(1)).mean(0)
+
+
 def performer_offsets(windows: np.ndarray, clips: np.ndarray, k: int = 16, raw: np.ndarray | None = None,
                       ) -> np.ndarray:  # fmt: skip
     """Each clip's own posture: the mean over its windows (N, W, 66) of the window's mean pose minus that of the
@@ -116,8 +126,74 @@ def performer_offsets(windows: np.ndarray, clips: np.ndarray, k: int = 16, raw: 
     out = np.zeros((len(names), N_POSE))
     for c, name in enumerate(names):
         own, other = np.flatnonzero(clips == name), np.flatnonzero(clips != name)
-        if not len(other):
-            continue
-        near = other[nearest_in_pool(desc[own], desc[other], min(k, len(other)))]  # (n_own, k)
-        out[c] = (means[own] - means[near].mean(1)).mean(0)
+        if len(other):
+            out[c] = _offset_from_pool(means[own], desc[own], means[other], desc[other], k)
     return out
+
+
+def offset_size(offset: np.ndarray) -> float:
+    """The size of a pose offset (63,): the mean over the 21 joints of each joint's displacement (m)."""
+    return float(np.linalg.norm(np.asarray(offset, dtype=np.float64).reshape(-1, 3), axis=1).mean())
+
+
+#: ``reslgan stylize --posture``: ``drop`` the input performer's own posture before G, or ``keep`` it.
+POSTURE_MODES = ("drop", "keep")
+#: A clip's offset from the neutral reference beyond this (m per joint) is not one performer's way of standing but
+#: another motion (a squat, a broken retarget): it is kept. The performers of the shared data sit 0.5-6.4 cm from
+#: the others' neutral walks at the same speed; one CMU take at 22 cm is a different motion.
+MAX_PERFORMER_OFFSET_M = 0.10
+#: Neutral windows compared with each of a clip's windows (those whose root moves most alike): ``gan.pairing_k``.
+REFERENCE_K = 16
+
+
+def check_posture(mode: str) -> str:
+    if mode not in POSTURE_MODES:
+        raise ValueError(f"unknown posture mode {mode!r}; choose one of {', '.join(POSTURE_MODES)}")
+    return mode
+
+
+@dataclass(frozen=True)
+class NeutralReference:
+    """How neutral motion stands at each speed: the mean pose (N, 63) and root motion (N, 3) of N neutral training
+    windows of ``window`` frames (a model file's add-style windows), in feature units."""
+
+    means: np.ndarray
+    descriptors: np.ndarray
+    window: int
+
+    @classmethod
+    def of_windows(cls, raw_windows: np.ndarray) -> NeutralReference:
+        """The reference of unnormalised neutral windows (N, W, 66)."""
+        raw = np.asarray(raw_windows, dtype=np.float64)
+        if raw.ndim != 3 or len(raw) == 0:
+            raise ValueError(f"a neutral reference needs windows (N >= 1, W, 66), got {raw.shape}")
+        return cls(raw[..., :N_POSE].mean(1), root_descriptors(raw), int(raw.shape[1]))
+
+
+def clip_posture(features: np.ndarray, reference: NeutralReference, k: int = REFERENCE_K) -> np.ndarray:
+    """A clip's own posture (63,), feature units: over its windows (the reference's length, half overlapping; the
+    whole clip when shorter), each window's mean pose minus that of the ``k`` reference windows moving most alike."""
+    f = np.asarray(features, dtype=np.float64)
+    w = reference.window
+    starts = window_starts(len(f), w, max(1, w // 2), whole_if_short=True)
+    wins = [f[a : a + w] for a in starts]
+    means = np.stack([x[:, :N_POSE].mean(0) for x in wins])
+    desc = np.concatenate([root_descriptors(x[None]) for x in wins])
+    return _offset_from_pool(means, desc, reference.means, reference.descriptors, k)
+
+
+def performer_posture(features: np.ndarray, reference: NeutralReference | None, mode: str) -> np.ndarray | None:
+    """The posture offset (63,) ``--posture drop`` takes off a clip's pose channels before G, or None to keep the
+    input's: mode ``keep``, no reference (a model file without neutral windows), or an offset larger than
+    ``MAX_PERFORMER_OFFSET_M`` (another motion, not a posture).
+
+    Why: a performer's own way of standing is part of their style, and the target style's posture should replace
+    it. On the shared data the judges read real old or tired motion standing as a CMU performer stands as neutral
+    (docs/results.md), and G adds its change to whatever posture comes in: dropping it lifted the share of train
+    walks read as their target style from 0.87-0.90 to 0.93-0.95 over three seeds, the val walks (one performer)
+    unchanged.
+    """
+    if check_posture(mode) == "keep" or reference is None:
+        return None
+    offset = clip_posture(features, reference)
+    return offset if offset_size(offset) <= MAX_PERFORMER_OFFSET_M else None

@@ -1,6 +1,7 @@
 """Streaming stylization: push canonical frames one at a time, get stylised frames a fixed latency later.
 
-The same computation as ``stylize.stylize_clip`` (without the foot fix), done incrementally and for a crowd:
+The same computation as ``stylize.stylize_clip`` with ``posture="keep"`` (without the foot fix: a stream cannot
+know its clip's mean pose or whole contact segments in advance), done incrementally and for a crowd:
 ``CrowdStreamer`` streams N characters together (each its own style, all pushed on the same ticks), so their
 networks run as one batch per tick and a crowd costs little more than one character; ``Streamer`` is one.
 

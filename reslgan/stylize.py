@@ -28,7 +28,8 @@ import numpy as np
 
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
-from reslgan.pace import pace_factor
+from reslgan.pace import pace_factor, warp
+from reslgan.posture import check_posture, offset_size, performer_posture
 from reslgan.skeleton import CANONICAL
 from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
@@ -53,6 +54,7 @@ class StylizeReport:
     skating_before: float  # skating ratio of the stylised motion before the foot fix
     skating_after: float | None = None  # after the foot fix (None when it was turned off)
     contacts_kept: float = float("nan")  # share of the input's planted-foot frames where the output's is planted
+    posture_m: float | None = None  # size of the input's own posture dropped before G (m per joint); None: kept
     dropped_tpose: bool = False
     previews: list[str] = field(default_factory=list)
 
@@ -67,6 +69,9 @@ class StylizeReport:
             + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
                " (foot fix off)"),
             f"  feet planted where the input's are: {self.contacts_kept:.1%} of its planted frames",
+            "  the input's own posture: " + (f"dropped ({self.posture_m * 100:.1f} cm per joint from the model's "
+                                             "neutral walks at its speed; --posture keep keeps it)"
+                                             if self.posture_m is not None else "kept"),
         ]  # fmt: skip
         lines += [f"  preview: {p}" for p in self.previews]
         return "\n".join(lines)
@@ -86,6 +91,7 @@ class StylizedClip:
     root: np.ndarray  # (T, 3) root positions of the final motion
     contacts: np.ndarray | None = None  # (T, 4) foot contacts of the input, when the feet were fixed
     before_fix: np.ndarray | None = None  # raw on the canonical skeleton before the foot fix (when fixed)
+    posture: np.ndarray | None = None  # (63,) the input performer's posture taken off before G (``--posture drop``)
     _final: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -187,32 +193,54 @@ def stylize_clips(
     fix_feet: bool = True,
     strength: float = 1.0,
     pace: str | float = "keep",
+    posture: str = "drop",
 ) -> list[StylizedClip]:
     """Stylise canonical clips (each (T_i, 21, 3), at the model's ``fps``), clip i into ``styles[i]``, the
     networks running on all of them together (``TrainedModel.stylize_many``); see ``finish_clip``.
 
     ``strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``pace``: ``keep`` the
     input's timing, ``style`` the style's walking pace, or a playback speed; each input is time-warped as a whole
-    first (``reslgan.pace``), so a clip's ``input`` is the warped one and its frame count may change."""
+    first (``reslgan.pace``), so a clip's ``input`` is the warped one and its frame count may change. ``posture``:
+    ``drop`` (default) takes the input performer's own posture (``posture.performer_posture``) off its pose before
+    G, so the output stands as the style does; ``keep`` adds the style's change to the input's own posture. The
+    dropped posture is part of the change the strength scales (strength 0 is still the input exactly)."""
     from reslgan import features
-    from reslgan.pace import warp
 
     for style in styles:
         check_style(model, style)
+    strength = check_strength(strength)
     clips = [warp(_check_clip(p, fps, model.fps), pace_factor(pace, s, model.paces))
              for p, s in zip(clips, styles, strict=True)]  # fmt: skip
     feats = [features.encode(p, fps) for p in clips]
-    outs = model.stylize_many(feats, list(styles), strength)
-    return [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet)
+    offsets = [performer_posture(f, model.reference, posture) for f in feats]
+    outs = model.stylize_many([_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)], list(styles),
+                              strength)  # fmt: skip
+    if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike
+        outs = [_shift_pose(out, o, 1.0 - strength) for out, o in zip(outs, offsets, strict=True)]
+    done = [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet)
             for p, out in zip(clips, outs, strict=True)]  # fmt: skip
+    for clip, o in zip(done, offsets, strict=True):
+        clip.posture = o
+    return done
+
+
+def _shift_pose(features: np.ndarray, offset: np.ndarray | None, scale: float) -> np.ndarray:
+    """``features`` (T, 66) with ``scale`` x ``offset`` (63,) added to every frame's pose channels (``features``
+    itself when there is no offset)."""
+    if offset is None:
+        return features
+    out = np.array(features, dtype=np.float64)
+    out[:, : offset.shape[0]] += scale * offset
+    return out
 
 
 def stylize_clip(
     model: TrainedModel, positions: np.ndarray, fps: float, style: str, *, fix_feet: bool = True,
-    strength: float = 1.0, pace: str | float = "keep",
+    strength: float = 1.0, pace: str | float = "keep", posture: str = "drop",
 ) -> StylizedClip:  # fmt: skip
     """Stylise canonical positions (T, 21, 3) at the model's ``fps``: ``stylize_clips`` of one clip."""
-    return stylize_clips(model, [positions], fps, [style], fix_feet=fix_feet, strength=strength, pace=pace)[0]
+    return stylize_clips(model, [positions], fps, [style], fix_feet=fix_feet, strength=strength, pace=pace,
+                         posture=posture)[0]  # fmt: skip
 
 
 def stylize_positions(
@@ -223,13 +251,14 @@ def stylize_positions(
     *,
     fix_feet: bool = True,
     canonical: bool = True,
+    posture: str = "drop",
 ) -> np.ndarray:
     """Stylised positions (T, 21, 3) of canonical input positions at the model's ``fps``.
 
     ``canonical=True`` (default): on the canonical skeleton, exactly what ``stylize_file`` exports;
     ``False``: the decoded network output as it is (bone lengths not fixed; ``fix_feet`` ignored).
     """
-    clip = stylize_clip(model, positions, fps, style, fix_feet=fix_feet and canonical)
+    clip = stylize_clip(model, positions, fps, style, fix_feet=fix_feet and canonical, posture=posture)
     return clip.final if canonical else clip.raw
 
 
@@ -272,7 +301,7 @@ def clip_report(
         skating_before=features.skating(clip.projected, model_fps)[0],
         skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None,
         contacts_kept=features.contacts_kept(clip.input, clip.final, model_fps), dropped_tpose=dropped,
-        previews=previews,
+        posture_m=None if clip.posture is None else offset_size(clip.posture), previews=previews,
     )  # fmt: skip
 
 
@@ -287,6 +316,7 @@ class FileJob:
 def stylize_files(
     model: TrainedModel, jobs: list[FileJob], *, skeleton: str | os.PathLike = "auto", fps: float | None = None,
     fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0, pace: str | float = "keep",
+    posture: str = "drop",
 ) -> tuple[list[tuple[StylizedClip, StylizeReport]], list[tuple[Path, Exception]]]:  # fmt: skip
     """read -> ``stylize_clips`` -> ``export_clip`` for many inputs, each into its styles, the networks running on
     all of them at once. Returns (clip, report) per written file and (input, error) per input that failed (an
@@ -309,7 +339,7 @@ def stylize_files(
     items = [(k, style) for k, (job, *_) in enumerate(read) for style in job.outputs]
     t0 = time.perf_counter()
     clips = stylize_clips(model, [read[k][1].positions for k, _ in items], model.fps, [s for _, s in items],
-                          fix_feet=fix_feet, strength=strength, pace=pace)  # fmt: skip
+                          fix_feet=fix_feet, strength=strength, pace=pace, posture=posture)  # fmt: skip
     share = (time.perf_counter() - t0) / max(1, len(items))  # the batched network time, shared out per file
     done: list[tuple[StylizedClip, StylizeReport]] = []
     bad: set[int] = set()
@@ -345,6 +375,7 @@ def stylize_file(
     model: TrainedModel | None = None,
     strength: float = 1.0,
     pace: str | float = "keep",
+    posture: str = "drop",
 ) -> StylizeReport:
     """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
 
@@ -354,7 +385,8 @@ def stylize_file(
     fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
     GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
     messages). strength: how much of the style's change to apply (0: the input, 1: the model, up to 2).
-    pace: keep (default), style or a playback speed (``reslgan.pace``). Raises BVHError for an unreadable BVH,
+    pace: keep (default), style or a playback speed (``reslgan.pace``). posture: drop (default) or keep the input
+    performer's own posture (``stylize_clips``). Raises BVHError for an unreadable BVH,
     RetargetError for an unknown skeleton, ValueError for an unknown
     style or a file that is not a model.
     """
@@ -363,13 +395,15 @@ def stylize_file(
     check_style(model, style)  # fail before reading the BVH
     check_strength(strength)
     pace_factor(pace, style, model.paces)
+    check_posture(posture)
     if preview is not None:
         from reslgan.preview import preview_targets
 
         preview_targets(preview)  # an unwritable preview path fails before any work
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     done, failed = stylize_files(model, [FileJob(in_bvh, {style: out_bvh})], skeleton=skeleton, fps=fps,
-                                 fps_in=fps_in, fix_feet=fix_feet, strength=strength, pace=pace)  # fmt: skip
+                                 fps_in=fps_in, fix_feet=fix_feet, strength=strength, pace=pace,
+                                 posture=posture)  # fmt: skip
     if failed:
         raise failed[0][1]
     clip, report = done[0]

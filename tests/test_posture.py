@@ -8,7 +8,17 @@ import torch
 
 from reslgan.features import N_POSE
 from reslgan.models import Generator, GeneratorConfig, check_strength, refine_output
-from reslgan.posture import performer_offsets, posture_offsets, root_descriptors, window_posture_offsets
+from reslgan.posture import (
+    MAX_PERFORMER_OFFSET_M,
+    NeutralReference,
+    clip_posture,
+    offset_size,
+    performer_offsets,
+    performer_posture,
+    posture_offsets,
+    root_descriptors,
+    window_posture_offsets,
+)
 from reslgan.train.data import GanBatches, WindowSet
 
 
@@ -190,3 +200,36 @@ def test_trainer_gives_g_the_shifted_input_and_keeps_the_content_terms_on_the_wi
     torch.testing.assert_close(seen["g"][..., :N_POSE], neutral[..., :N_POSE] + shift[:, None], rtol=0, atol=1e-6)
     assert torch.equal(seen["g"][..., N_POSE:], neutral[..., N_POSE:])
     assert torch.equal(seen["recon"], neutral)
+
+
+# ------------------------------------------------------------------ the input performer's posture (--posture)
+
+
+def _reference() -> NeutralReference:
+    """Neutral walks that lean further forward the faster they go (pose = 0.1 * speed), 20-frame windows."""
+    return NeutralReference.of_windows(np.concatenate([_windows(2, v, 0.1 * v) for v in (0.6, 0.9, 1.2, 1.5)]))
+
+
+def test_clip_posture_is_the_clip_against_neutral_motion_at_its_speed() -> None:
+    # A 50-frame clip at 1.2 m/s standing 4 cm off neutral on every pose channel: its posture is those 4 cm (the
+    # plain mean of the reference would read 0.105 - 0.16 = -5.5 cm more), also for a clip shorter than a window.
+    clip = _windows(1, 1.2, 0.12 + 0.04, w=50)[0]
+    np.testing.assert_allclose(clip_posture(clip, _reference(), k=2), 0.04, atol=1e-12)
+    np.testing.assert_allclose(clip_posture(clip[:7], _reference(), k=2), 0.04, atol=1e-12)
+    assert offset_size(np.full(N_POSE, 0.04)) == pytest.approx(0.04 * np.sqrt(3))
+
+
+def test_performer_posture_drops_a_posture_and_keeps_another_motion() -> None:
+    # REFERENCE_K (16) windows at the clip's speed, and slower ones that lean less
+    ref = NeutralReference.of_windows(np.concatenate([_windows(16, 1.2, 0.12), _windows(8, 0.6, 0.06)]))
+    clip = _windows(1, 1.2, 0.12 + 0.03, w=50)[0]  # 5.2 cm per joint: a performer's way of standing
+    np.testing.assert_allclose(performer_posture(clip, ref, "drop"), 0.03, atol=1e-12)
+    assert performer_posture(clip, ref, "keep") is None
+    assert performer_posture(clip, None, "drop") is None  # a model file without neutral windows
+    squat = _windows(1, 1.2, 0.12 + 0.07, w=50)[0]  # 12 cm per joint: more than MAX_PERFORMER_OFFSET_M
+    assert offset_size(np.full(N_POSE, 0.07)) > MAX_PERFORMER_OFFSET_M
+    assert performer_posture(squat, ref, "drop") is None
+    with pytest.raises(ValueError, match="unknown posture mode 'neutral'; choose one of drop, keep"):
+        performer_posture(clip, ref, "neutral")
+    with pytest.raises(ValueError, match=r"needs windows \(N >= 1, W, 66\)"):
+        NeutralReference.of_windows(np.zeros((0, 20, 66)))

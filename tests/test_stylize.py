@@ -275,7 +275,7 @@ def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
     class SlidingModel:
         """A stand-in 'network' whose output is the input slid back and forth: stylize_clip's fix_feet path."""
 
-        styles, fps, paces = ["slide"], FPS, {}
+        styles, fps, paces, reference = ["slide"], FPS, {}, None
 
         def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
             return [features.encode(_slide(features.decode(f, FPS)), FPS) for f in clips]
@@ -300,7 +300,7 @@ def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> N
     clean = target.positions
 
     class LiftingModel:
-        styles, fps, paces = ["lift"], FPS, {}
+        styles, fps, paces, reference = ["lift"], FPS, {}, None
 
         def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
             out = []
@@ -320,6 +320,49 @@ def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> N
     contacts = features.foot_contacts(clean, FPS)
     assert pace.order_kept(contacts, features.foot_contacts(fixed.final, FPS), 1.0, FPS)
     assert not pace.order_kept(contacts, features.foot_contacts(lifted.final, FPS), 1.0, FPS)
+
+
+@pytest.mark.shared
+def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(shared_mocap: Path) -> None:
+    """--posture drop (the default) moves the input's mean pose to the neutral reference's at its speed before G,
+    as part of the change the strength scales; keep leaves it. A stand-in network that returns its input shows
+    exactly what the step does on a real CMU walk whose 'neutral reference' is the walk itself 3 cm further back."""
+    from reslgan.posture import NeutralReference, offset_size
+    from reslgan.windows import window_starts
+
+    positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
+    feats = features.encode(positions, FPS)
+    lean = np.zeros((21, 3))
+    lean[9:, 2] = 0.03  # the trunk, head and arms 3 cm forward (local z) of the reference's
+    lean = lean.ravel()
+    wins = np.stack([feats[a : a + 120] for a in window_starts(len(feats), 120, 60)])
+    assert len(wins) < 16  # every reference window is a neighbour of every clip window: the offset is exact
+    wins[..., : features.N_POSE] -= lean
+
+    class SameModel:
+        """A stand-in network whose output is its input: what is left is the posture step."""
+
+        styles, fps, paces, reference = ["same"], FPS, {}, NeutralReference.of_windows(wins)
+
+        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
+            return [np.array(f) for f in clips]
+
+    def pose_change(strength: float, posture: str) -> np.ndarray:
+        clip = stylize.stylize_clip(SameModel(), positions, FPS, "same", fix_feet=False, strength=strength,
+                                    posture=posture)  # fmt: skip
+        if posture == "drop":
+            np.testing.assert_allclose(clip.posture, lean, atol=1e-9)
+            assert offset_size(clip.posture) == pytest.approx(0.03 * 12 / 21)
+        else:
+            assert clip.posture is None
+        return features.encode(clip.raw, FPS)[:, : features.N_POSE] - feats[:, : features.N_POSE]
+
+    np.testing.assert_allclose(pose_change(1.0, "drop"), np.broadcast_to(-lean, feats[:, :63].shape), atol=1e-6)
+    np.testing.assert_allclose(pose_change(0.5, "drop"), np.broadcast_to(-lean / 2, feats[:, :63].shape), atol=1e-6)
+    assert np.abs(pose_change(0.0, "drop")).max() < 1e-6  # strength 0 is still the input
+    assert np.abs(pose_change(1.0, "keep")).max() < 1e-6
+    with pytest.raises(ValueError, match="unknown posture mode 'stand'"):
+        stylize.stylize_clip(SameModel(), positions, FPS, "same", posture="stand")
 
 
 # ------------------------------------------------------------------------------------ one path, batches
@@ -415,7 +458,7 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
             "refine_hop": 8, "refine_mode": "delta", "smooth_sigma_frames": 3.0}  # fmt: skip
     save_trained(tmp_path / "m.npz", gen.eval(), ref.eval(), meta)
     model = stylize.load_model(tmp_path / "m.npz")
-    offline = stylize.stylize_clip(model, positions, FPS, "tired", fix_feet=False)
+    offline = stylize.stylize_clip(model, positions, FPS, "tired", fix_feet=False, posture="keep")
     stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
     assert stream.latency == 16 + 16 + 9  # facing window, refine window, low-pass radius (frames)
     out, delays = [], []
@@ -435,7 +478,7 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
         stream.push(positions[0])
     # A long stream (the clip four times over) keeps a bounded window of frames and still equals offline.
     looped = np.concatenate([positions + [2.0 * k, 0.0, 0.0] for k in range(4)])
-    offline = stylize.stylize_clip(model, looped, FPS, "tired", fix_feet=False)
+    offline = stylize.stylize_clip(model, looped, FPS, "tired", fix_feet=False, posture="keep")
     stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
     out = [f for frame in looped for f in stream.push(frame)] + stream.flush()
     assert stream.frames_held <= 256 < len(looped)

@@ -3,7 +3,8 @@
 Methods: ``reslgan`` (the full model), every other trained variant under its own name (the ablations
 ``no_recon``, ``with_refine``, ``baseline`` ...), ``identity`` (output = input: the floor of the content
 errors), ``offset`` (no network: each input frame plus the style's mean local-pose offset from neutral over
-the train walks and turns, root kept: the simplest thing that could work, ``reslgan.posture``) and ``gram``
+the train walks and turns, root kept, the input performer's own posture dropped as ``reslgan stylize`` drops it
+(``evaluate.posture``): the simplest thing that could work, ``reslgan.posture``) and ``gram``
 (Gram-matrix optimisation toward the style's real train windows, the classic baseline). Every method gets the
 same whole clips and target styles (``gram`` only the first ``gram_max_clips`` clips, walks and turns first:
 it is an optimisation per clip) and goes through the same export as ``reslgan stylize``
@@ -150,6 +151,7 @@ class _Evaluation:
                        for s in [self.neutral, *self.styles] if s not in judges.style.classes]  # fmt: skip
         self.refine = load_refine(self.refine_path)
         self.offsets = self._mean_offsets(windows["train"])
+        self.reference = self._neutral_reference(windows["train"])
         refs, ref_notes = style_references([self.neutral, *self.styles], windows["train"], judges, self.refine,
                                            self.fps, ecfg, rng)  # fmt: skip
         self.notes += ref_notes
@@ -252,10 +254,17 @@ class _Evaluation:
         offsets = posture.window_posture_offsets(windows[walks], styles[walks], self.neutral, known, "plain")
         return dict(zip(known, offsets, strict=True))
 
+    def _neutral_reference(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> posture.NeutralReference | None:
+        """How the train split's neutral windows stand at each speed: what the ``offset`` baseline drops an input's
+        own posture against (``evaluate.posture``), as ``reslgan stylize`` does against the model's neutral windows."""
+        windows, columns = train
+        neutral = np.asarray(columns.get("style", []), dtype=str) == self.neutral
+        return posture.NeutralReference.of_windows(windows[neutral]) if np.any(neutral) else None
+
     def _producer(self, refs: Mapping[str, StyleReference]) -> Callable[[str, Clip, str, int], StylizedClip]:
         """``produce(method, clip, style, k)``: the exported stylisation, through the same path as the CLI."""
         ecfg, fps = self.ecfg, self.fps
-        fix_feet = bool(ecfg["fix_feet"])
+        fix_feet, posture_mode = bool(ecfg["fix_feet"]), str(ecfg["posture"])
         refine: TrainedRefine = self.refine
 
         def produce(method: str, clip: Clip, style: str, k: int, strength: float = 1.0,
@@ -265,7 +274,8 @@ class _Evaluation:
                 return stylize.finish_clip(positions, positions, fps, fix_feet=False)
             if method == "offset":
                 out = np.array(clip.features, dtype=np.float64)
-                out[:, : feat.N_POSE] += self.offsets[style]
+                own = posture.performer_posture(out, self.reference, posture_mode)
+                out[:, : feat.N_POSE] += self.offsets[style] - (0.0 if own is None else own)
                 return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet)
             if method == "gram":
                 out = baselines.gram_stylize(
@@ -276,7 +286,7 @@ class _Evaluation:
                 )  # fmt: skip
                 return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet)
             return stylize.stylize_clip(self.trained[method], positions, fps, style, fix_feet=fix_feet,
-                                        strength=strength, pace=pace)  # fmt: skip
+                                        strength=strength, pace=pace, posture=posture_mode)  # fmt: skip
 
         self._produce = produce
         return produce

@@ -16,7 +16,8 @@ import numpy as np
 
 from reslgan.filters import blend_weights
 from reslgan.inference import nets, output
-from reslgan.models.record import ModelRecord, load_model_file
+from reslgan.models.record import ModelRecord, load_model_file, load_neutral_windows
+from reslgan.posture import NeutralReference
 from reslgan.windows import window_starts
 
 #: Clips padded into one G batch are grouped so the padding wastes at most this share of the frames.
@@ -30,6 +31,7 @@ class TrainedModel:
     record: ModelRecord
     generator: nets.Generator
     refine: nets.Refine
+    reference: NeutralReference | None = None  # how the training's neutral motion stands (``--posture drop``)
 
     @property
     def styles(self) -> list[str]:
@@ -180,4 +182,7 @@ def load_trained(path: str | Path) -> TrainedModel:
     record, gen, ref = load_model_file(path)
     n_transfer = int(record.generator_config.get("transfer_layers", 2))
     keep_root = bool(record.generator_config.get("keep_root", False))
-    return TrainedModel(record, nets.Generator(gen, n_transfer, keep_root), nets.Refine(ref, record.refine_config))
+    neutral = load_neutral_windows(path)
+    reference = None if neutral is None else NeutralReference.of_windows(neutral[0] * record.std + record.mean)
+    return TrainedModel(record, nets.Generator(gen, n_transfer, keep_root), nets.Refine(ref, record.refine_config),
+                        reference)  # fmt: skip

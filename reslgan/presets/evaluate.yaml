@@ -7,6 +7,7 @@ neutral_style: !spec {default: null, type: ["null", string]}  # the input style 
 styles: !spec {default: null, type: ["null", array], items: {type: string}}  # target styles (default: every style the full model knows, neutral excluded)
 max_clips: !spec {default: null, type: ["null", integer], minimum: 1}  # cap on the input clips (null: all)
 fix_feet: true           # pin the feet during the input's contacts, as `reslgan stylize` does by default
+posture: !choice [drop, keep]  # the input performer's own posture, as `reslgan stylize --posture` (the offset baseline too)
 traj_window_s: 4.0       # window of the root-trajectory errors (s)
 skating_height_m: 0.05   # contact: toe below its rest height + this in two consecutive frames
 skating_speed_mps: 0.5   # skating: in contact and faster than this horizontally

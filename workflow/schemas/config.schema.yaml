@@ -419,6 +419,10 @@ properties:
         minimum: 1
       fix_feet:
         type: boolean
+      posture:
+        enum:
+        - drop
+        - keep
       traj_window_s:
         type: number
       skating_height_m:
