@@ -209,10 +209,13 @@ def stylize_clips(
     for style in styles:
         check_style(model, style)
     strength = check_strength(strength)
-    clips = [warp(_check_clip(p, fps, model.fps), pace_factor(pace, s, model.paces))
-             for p, s in zip(clips, styles, strict=True)]  # fmt: skip
-    feats = [features.encode(p, fps) for p in clips]
-    offsets = [performer_posture(f, model.reference, posture) for f in feats]
+    inputs = [_check_clip(p, fps, model.fps) for p in clips]
+    factors = [pace_factor(pace, s, model.paces) for s in styles]
+    own = [features.encode(p, fps) for p in inputs]
+    # the performer's posture at their own pace: a warped walk would be compared with slower neutral motion
+    offsets = [performer_posture(f, model.reference, posture) for f in own]
+    clips = [warp(p, factor) for p, factor in zip(inputs, factors, strict=True)]
+    feats = [f if factor == 1.0 else features.encode(p, fps) for f, p, factor in zip(own, clips, factors, strict=True)]
     outs = model.stylize_many([_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)], list(styles),
                               strength)  # fmt: skip
     if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike

@@ -361,6 +361,10 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     np.testing.assert_allclose(pose_change(0.5, "drop"), np.broadcast_to(-lean / 2, feats[:, :63].shape), atol=1e-6)
     assert np.abs(pose_change(0.0, "drop")).max() < 1e-6  # strength 0 is still the input
     assert np.abs(pose_change(1.0, "keep")).max() < 1e-6
+    # The posture is the performer's at their own pace: a slowed-down clip drops the same offset.
+    slowed = stylize.stylize_clip(SameModel(), positions, FPS, "same", fix_feet=False, pace=0.7)
+    assert len(slowed.input) > len(positions)
+    np.testing.assert_allclose(slowed.posture, lean, atol=1e-9)
     with pytest.raises(ValueError, match="unknown posture mode 'stand'"):
         stylize.stylize_clip(SameModel(), positions, FPS, "same", posture="stand")
 
