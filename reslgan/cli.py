@@ -286,7 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "at the style's walking pace measured on its training data (e.g. old ~0.7), or a playback "
                         "speed X; the path stays the same curve and the steps keep their order")
     p.add_argument("--posture", choices=("drop", "keep"), default="drop",
-                   help="the input performer's own way of standing (its mean pose against the model's neutral walks "
+                   help="the input performer's own way of standing (its mean pose against the model's neutral motion "
                         "at the same speed): 'drop' it so the output stands as the style does (default), or 'keep' it "
                         "under the style's change. Offsets over 10 cm per joint are another motion and always kept")
     p.add_argument("--strength", type=float, default=1.0, metavar="S",

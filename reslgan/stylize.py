@@ -69,8 +69,8 @@ class StylizeReport:
             + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
                " (foot fix off)"),
             f"  feet planted where the input's are: {self.contacts_kept:.1%} of its planted frames",
-            "  the input's own posture: " + (f"dropped ({self.posture_m * 100:.1f} cm per joint from the model's "
-                                             "neutral walks at its speed; --posture keep keeps it)"
+            "  the input's own posture: " + (f"dropped ({self.posture_m * 100:.1f} cm per joint off the model's "
+                                             "neutral motion at its speed; --posture keep keeps it)"
                                              if self.posture_m is not None else "kept"),
         ]  # fmt: skip
         lines += [f"  preview: {p}" for p in self.previews]
@@ -91,7 +91,7 @@ class StylizedClip:
     root: np.ndarray  # (T, 3) root positions of the final motion
     contacts: np.ndarray | None = None  # (T, 4) foot contacts of the input, when the feet were fixed
     before_fix: np.ndarray | None = None  # raw on the canonical skeleton before the foot fix (when fixed)
-    posture: np.ndarray | None = None  # (63,) the input performer's posture taken off before G (``--posture drop``)
+    dropped_posture: np.ndarray | None = None  # (63,) the input performer's posture taken off before G (or None)
     _final: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -223,7 +223,7 @@ def stylize_clips(
     done = [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet)
             for p, out in zip(clips, outs, strict=True)]  # fmt: skip
     for clip, o in zip(done, offsets, strict=True):
-        clip.posture = o
+        clip.dropped_posture = o
     return done
 
 
@@ -304,7 +304,7 @@ def clip_report(
         skating_before=features.skating(clip.projected, model_fps)[0],
         skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None,
         contacts_kept=features.contacts_kept(clip.input, clip.final, model_fps), dropped_tpose=dropped,
-        posture_m=None if clip.posture is None else offset_size(clip.posture), previews=previews,
+        posture_m=None if clip.dropped_posture is None else offset_size(clip.dropped_posture), previews=previews,
     )  # fmt: skip
 
 

@@ -351,10 +351,10 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
         clip = stylize.stylize_clip(SameModel(), positions, FPS, "same", fix_feet=False, strength=strength,
                                     posture=posture)  # fmt: skip
         if posture == "drop":
-            np.testing.assert_allclose(clip.posture, lean, atol=1e-9)
-            assert offset_size(clip.posture) == pytest.approx(0.03 * 12 / 21)
+            np.testing.assert_allclose(clip.dropped_posture, lean, atol=1e-9)
+            assert offset_size(clip.dropped_posture) == pytest.approx(0.03 * 12 / 21)
         else:
-            assert clip.posture is None
+            assert clip.dropped_posture is None
         return features.encode(clip.raw, FPS)[:, : features.N_POSE] - feats[:, : features.N_POSE]
 
     np.testing.assert_allclose(pose_change(1.0, "drop"), np.broadcast_to(-lean, feats[:, :63].shape), atol=1e-6)
@@ -364,7 +364,7 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     # The posture is the performer's at their own pace: a slowed-down clip drops the same offset.
     slowed = stylize.stylize_clip(SameModel(), positions, FPS, "same", fix_feet=False, pace=0.7)
     assert len(slowed.input) > len(positions)
-    np.testing.assert_allclose(slowed.posture, lean, atol=1e-9)
+    np.testing.assert_allclose(slowed.dropped_posture, lean, atol=1e-9)
     with pytest.raises(ValueError, match="unknown posture mode 'stand'"):
         stylize.stylize_clip(SameModel(), positions, FPS, "same", posture="stand")
 

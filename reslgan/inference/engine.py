@@ -183,6 +183,6 @@ def load_trained(path: str | Path) -> TrainedModel:
     n_transfer = int(record.generator_config.get("transfer_layers", 2))
     keep_root = bool(record.generator_config.get("keep_root", False))
     neutral = load_neutral_windows(path)
-    reference = None if neutral is None else NeutralReference.of_windows(neutral[0] * record.std + record.mean)
+    reference = None if neutral is None else NeutralReference.of_windows(neutral * record.std + record.mean)
     return TrainedModel(record, nets.Generator(gen, n_transfer, keep_root), nets.Refine(ref, record.refine_config),
                         reference)  # fmt: skip

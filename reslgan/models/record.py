@@ -163,14 +163,12 @@ def load_adaptable(path: str | Path) -> tuple[ModelRecord, dict[str, np.ndarray]
     return record, _group(arrays, "generator"), _group(arrays, "refine"), adaptation
 
 
-def load_neutral_windows(path: str | Path) -> tuple[np.ndarray, np.ndarray] | None:
-    """(normalised neutral windows (N, W, 66), their action labels (N,)) of a model file, read alone (what
-    ``--posture drop`` compares an input with); None for a file that holds none (written before add-style)."""
+def load_neutral_windows(path: str | Path) -> np.ndarray | None:
+    """The normalised neutral windows (N, W, 66) of a model file, read alone (what ``--posture drop`` compares an
+    input with); None for a file that holds none (written before add-style)."""
     try:
         with np.load(Path(path), allow_pickle=False) as z:
-            if "adapt/neutral" not in z.files:
-                return None
-            return z["adapt/neutral"], z["adapt/actions"]
+            return z["adapt/neutral"] if "adapt/neutral" in z.files else None
     except (ValueError, OSError, zipfile.BadZipFile):  # a torch-era file: load_model_file has read it already
         return None
 
