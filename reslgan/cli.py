@@ -267,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
     _skeleton_option(p)
     p.set_defaults(func=_cmd_judge)
 
+    from reslgan.posture import MAX_PERFORMER_OFFSET_M, POSTURE_MODES
+
     p = sub.add_parser("stylize", help="stylize neutral BVH files into target styles",
                        description="Run a trained Res-LGAN model on BVH files the data stages accept (any supported "
                        "skeleton, any length) and write the stylized motion as BVH on the canonical skeleton. The "
@@ -285,10 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="timing: keep the input's (default: its velocities are kept), 'style' to play the whole clip "
                         "at the style's walking pace measured on its training data (e.g. old ~0.7), or a playback "
                         "speed X; the path stays the same curve and the steps keep their order")
-    p.add_argument("--posture", choices=("drop", "keep"), default="drop",
+    p.add_argument("--posture", choices=POSTURE_MODES, default="drop",
                    help="the input performer's own way of standing (its mean pose against the model's neutral motion "
                         "at the same speed): 'drop' it so the output stands as the style does (default), or 'keep' it "
-                        "under the style's change. Offsets over 10 cm per joint are another motion and always kept")
+                        f"under the style's change. Offsets over {MAX_PERFORMER_OFFSET_M * 100:g} cm per joint are "
+                        "another motion and always kept")  # fmt: skip
     p.add_argument("--strength", type=float, default=1.0, metavar="S",
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")
