@@ -162,12 +162,18 @@ def _check_clip(positions: np.ndarray, fps: float, model_fps: float) -> np.ndarr
     return positions
 
 
-def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet: bool = True) -> StylizedClip:
+def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet: bool = True,
+                raised: np.ndarray | None = None) -> StylizedClip:  # fmt: skip
     """The exported motion of decoded output positions ``raw`` (T, 21, 3) for the input ``positions``.
 
     One IK onto the canonical skeleton; with ``fix_feet`` the feet are then pinned during the input's contacts
     (``reslgan.footfix``, pins following the input foot) and the legs of that IK re-solved onto the fix
     (``kinematics.refit_chain``: the fix keeps canonical bone lengths, so this reproduces it exactly).
+    ``raised`` (21,): how far (m) the input's joints were raised before G (a dropped posture's heights); the
+    planted feet are brought to the input's height plus that, not back to the input's own. Why: a CMU performer's
+    ankles sit 2-5 cm lower over the same toes than the neutral training walks'; pulled back down under G's
+    output hips, the legs straightened and old lost its knee bend (CMU 12_01 into old, seed 0: mean knee angle
+    138 degrees in G's output, 157 after the fix; now 143).
     """
     from reslgan import features, footfix
     from reslgan.kinematics import inverse_kinematics, refit_chain
@@ -179,7 +185,10 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
         return StylizedClip(positions, raw, quats, root)
     projected = _fk(quats, root)
     contacts = features.foot_contacts(positions, fps)
-    fixed = footfix.fix_foot_contacts(projected, contacts, fps, reference=positions)
+    reference = np.array(positions, dtype=np.float64)
+    if raised is not None:
+        reference[..., 1] += np.asarray(raised, dtype=np.float64)
+    fixed = footfix.fix_foot_contacts(projected, contacts, fps, reference=reference)
     quats = refit_chain(quats, root, fixed, footfix.LEG_JOINTS)
     return StylizedClip(positions, raw, quats, root, contacts, projected)
 
@@ -220,8 +229,9 @@ def stylize_clips(
                               strength)  # fmt: skip
     if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike
         outs = [_shift_pose(out, o, 1.0 - strength) for out, o in zip(outs, offsets, strict=True)]
-    done = [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet)
-            for p, out in zip(clips, outs, strict=True)]  # fmt: skip
+    done = [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet,
+                        raised=None if o is None else -strength * o.reshape(-1, 3)[:, 1])
+            for p, out, o in zip(clips, outs, offsets, strict=True)]  # fmt: skip
     for clip, o in zip(done, offsets, strict=True):
         clip.dropped_posture = o
     return done

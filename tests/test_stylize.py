@@ -369,6 +369,48 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
         stylize.stylize_clip(SameModel(), positions, FPS, "same", posture="stand")
 
 
+def _knee_angles(positions: np.ndarray) -> np.ndarray:
+    """(T, 2) hip-knee-ankle angle (degrees) of the left and right leg."""
+    out = []
+    for hip, knee, ankle in ((1, 2, 3), (5, 6, 7)):
+        a, b = positions[:, hip] - positions[:, knee], positions[:, ankle] - positions[:, knee]
+        cos = (a * b).sum(-1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)
+        out.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return np.stack(out, axis=1)
+
+
+def test_the_foot_fix_keeps_the_feet_where_the_dropped_posture_put_them(shared_mocap: Path) -> None:
+    """A performer who stands 3 cm lower over the same toes than the neutral reference (the CMU walks: their
+    ankles sit 2-5 cm lower) is raised 3 cm by the posture drop. The foot fix must then plant the feet at the
+    input's height plus that, not pull them back down under the raised hips: that straightened the legs."""
+    from reslgan.posture import NeutralReference
+    from reslgan.windows import window_starts
+
+    positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
+    feats = features.encode(positions, FPS)
+    lower = np.zeros((21, 3))
+    lower[:, 1] = -0.03
+    lower[list(features.TOES), 1] = 0.0  # the same toes: the floor is the same
+    wins = np.stack([feats[a : a + 120] for a in window_starts(len(feats), 120, 60)])
+    wins[..., : features.N_POSE] -= lower.ravel()
+
+    class SameModel:
+        styles, fps, paces, reference = ["same"], FPS, {}, NeutralReference.of_windows(wins)
+
+        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
+            return [np.array(f) for f in clips]
+
+    contacts = features.foot_contacts(positions, FPS)
+    for posture, raised in (("drop", 0.03), ("keep", 0.0)):
+        clip = stylize.stylize_clip(SameModel(), positions, FPS, "same", posture=posture)
+        for column, joint in ((0, 3), (2, 7)):  # the planted ankles
+            planted = contacts[:, column] > 0.5
+            lift = float(np.mean(clip.final[planted, joint, 1] - positions[planted, joint, 1]))
+            assert lift == pytest.approx(raised, abs=0.005), (posture, joint)
+        # The fix moved the feet along with the legs, so it bent or straightened the knees by little.
+        bend = np.abs(_knee_angles(clip.final) - _knee_angles(clip.projected)).mean()
+        assert bend < 1.5, (posture, bend)
+
 # ------------------------------------------------------------------------------------ one path, batches
 
 
