@@ -208,8 +208,9 @@ def stylize_clips(
     networks running on all of them together (``TrainedModel.stylize_many``); see ``finish_clip``.
 
     ``strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``pace``: ``keep`` the
-    input's timing, ``style`` the style's walking pace, or a playback speed; each input is time-warped as a whole
-    first (``reslgan.pace``), so a clip's ``input`` is the warped one and its frame count may change. ``posture``:
+    input's timing, ``style`` the style's walking pace, or a playback speed: G runs at the performer's own pace, and
+    its output and the input are then time-warped as a whole (``reslgan.pace``), so a clip's ``input`` is the warped
+    one and its frame count may change; the foot fix follows the warped input. ``posture``:
     ``drop`` (default) takes the input performer's own posture (``posture.performer_posture``) off its pose before
     G, so the output stands as the style does; ``keep`` adds the style's change to the input's own posture. The
     dropped posture is part of the change the strength scales (strength 0 is still the input exactly)."""
@@ -220,18 +221,18 @@ def stylize_clips(
     strength = check_strength(strength)
     inputs = [_check_clip(p, fps, model.fps) for p in clips]
     factors = [pace_factor(pace, s, model.paces) for s in styles]
-    own = [features.encode(p, fps) for p in inputs]
-    # the performer's posture at their own pace: a warped walk would be compared with slower neutral motion
-    offsets = [performer_posture(f, model.reference, posture) for f in own]
-    clips = [warp(p, factor) for p, factor in zip(inputs, factors, strict=True)]
-    feats = [f if factor == 1.0 else features.encode(p, fps) for f, p, factor in zip(own, clips, factors, strict=True)]
+    feats = [features.encode(p, fps) for p in inputs]
+    offsets = [performer_posture(f, model.reference, posture) for f in feats]
     outs = model.stylize_many([_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)], list(styles),
                               strength)  # fmt: skip
     if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike
         outs = [_shift_pose(out, o, 1.0 - strength) for out, o in zip(outs, offsets, strict=True)]
-    done = [finish_clip(p, features.decode(out, fps, features.root_start(p, fps)), fps, fix_feet=fix_feet,
-                        raised=None if o is None else -strength * o.reshape(-1, 3)[:, 1])
-            for p, out, o in zip(clips, outs, offsets, strict=True)]  # fmt: skip
+    raws = [features.decode(out, fps, features.root_start(p, fps)) for p, out in zip(inputs, outs, strict=True)]
+    # G runs at the performer's own pace; its output and the input are played at the style's pace after it
+    clips = [warp(p, factor) for p, factor in zip(inputs, factors, strict=True)]
+    raws = [warp(r, factor) for r, factor in zip(raws, factors, strict=True)]
+    done = [finish_clip(p, r, fps, fix_feet=fix_feet, raised=None if o is None else -strength * o.reshape(-1, 3)[:, 1])
+            for p, r, o in zip(clips, raws, offsets, strict=True)]  # fmt: skip
     for clip, o in zip(done, offsets, strict=True):
         clip.dropped_posture = o
     return done

@@ -369,6 +369,35 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
         stylize.stylize_clip(SameModel(), positions, FPS, "same", posture="stand")
 
 
+def test_pace_plays_the_networks_output_at_the_styles_pace(shared_mocap: Path) -> None:
+    """--pace runs G on the input at the performer's own pace and plays its output (and the input) at the style's
+    pace after it: G never sees a uniformly slowed walk (long strides at a slow cadence), which it was not trained
+    on. The root is the input's, so the output's floor path is the input's curve."""
+    from reslgan import pace
+
+    positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
+    seen: list[int] = []
+
+    class Lean:
+        """A stand-in network that leans the trunk 4 cm forward and records the frames it was given."""
+
+        styles, fps, paces, reference = ["lean"], FPS, {"lean": 0.7}, None
+
+        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
+            seen.extend(len(f) for f in clips)
+            out = [np.array(f) for f in clips]
+            for f in out:
+                f[:, 3 * 9 + 2 : 63 : 3] += 0.04 * strength
+            return out
+
+    own = stylize.stylize_clip(Lean(), positions, FPS, "lean", fix_feet=False)
+    slow = stylize.stylize_clip(Lean(), positions, FPS, "lean", fix_feet=False, pace="style")
+    assert seen == [len(positions), len(positions)]
+    np.testing.assert_allclose(slow.input, pace.warp(positions, 0.7), atol=1e-12)
+    np.testing.assert_allclose(slow.raw, pace.warp(own.raw, 0.7), atol=1e-9)
+    assert pace.arc_length_path_error(positions, slow.final) < 1e-4  # the resampled curve, to 0.1 mm
+
+
 def _knee_angles(positions: np.ndarray) -> np.ndarray:
     """(T, 2) hip-knee-ankle angle (degrees) of the left and right leg."""
     out = []

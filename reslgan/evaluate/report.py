@@ -386,7 +386,7 @@ def summary_markdown(summary: EvaluationSummary) -> str:
         out += ["", "## Style strength (the full model at `--strength S`: style against content)", ""]
         out.append(markdown_table(summary.strength, STRENGTH_COLUMNS))
     if summary.pace:
-        out += ["", "## `--pace style` (walks and turns: the whole input time-warped to the style's pace first)", ""]
+        out += ["", "## `--pace style` (walks and turns, stylised, then played at the style's pace)", ""]
         out.append(markdown_table(summary.pace, PACE_COLUMNS))
     out += ["", "## Per method × style (all action groups)", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
@@ -453,8 +453,9 @@ def render_report(
               note="The default model at reslgan stylize --strength S: 0 is the input, 1 the model; style against "
                    "content (jitter, skating, CRA)."),
         table("--pace style", summary.pace, PACE_COLUMNS,
-              note="Walks and turns time-warped as a whole to the style's walking pace before G: path error after "
-                   "arc-length alignment, and the share of clips whose foot touch-downs keep their order."),
+              note="Walks and turns stylised at their own pace, then time-warped as a whole to the style's "
+                   "walking pace: path error after arc-length alignment, and the share of clips whose foot "
+                   "touch-downs keep their order."),
         table("Per method × style", [r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
               PER_STYLE_COLUMNS),
         *(table(t.title, t.rows, t.columns, note=t.note) for t in extra_tables),
