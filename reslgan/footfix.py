@@ -2,10 +2,10 @@
 
 A network's output slides its feet a little even where the input motion's feet were planted. Here each
 contact segment of the INPUT (``features.foot_contacts``) locks that joint's horizontal position to
-where the output had it at the segment start, blending in and out over a few frames so the pin never
-jumps (given the input as ``reference``, the pin moves as the input's foot did since the segment
-start, so a planted foot keeps its natural roll and a clean input passes through unchanged; without
-it the pin is frozen). With the reference, a planted foot more than 1 cm above or below the input's is
+where the output had it on average over the segment, blending in and out over a few frames so the pin
+never jumps (given the input as ``reference``, the pin moves as the input's foot did within the segment,
+so a planted foot keeps its natural roll and a clean input passes through unchanged; without it the pin
+is frozen). With the reference, a planted foot more than 1 cm above or below the input's is
 also moved to within 1 cm of the input's height, so it touches the floor where the input's does. The leg
 then follows by analytic two-bone IK (hip fixed, knee in the plane the output's knee chose), so the thigh
 and shin keep their lengths exactly and the toe is carried with the ankle and turned towards its own pin.
@@ -70,16 +70,21 @@ def segment_weights(contact: np.ndarray, blend: int) -> Held:
 def pin_targets(positions: np.ndarray, held: Held, reference: np.ndarray | None = None) -> np.ndarray:
     """Horizontal pin positions (T, 2) [x, z] for one joint (T, 3); their weights are ``held.weights``.
 
-    Inside a segment the pin is the joint's position at the segment start, ramping in and out with the weights
+    Inside a segment the pin is the joint's mean position over the segment, ramping in and out with the weights
     (``segment_weights``). With ``reference`` (T, 3), the same joint in the input motion, the pin moves as the
-    reference moved since the segment start: the output foot keeps the input's own small roll and settle during
-    a contact instead of being frozen (a clean input then passes through unchanged).
+    reference moved within the segment (and sits where the output's joint is on average, less that motion): the
+    output foot keeps the input's own small roll and settle during a contact instead of being frozen (a clean
+    input then passes through unchanged). Why the mean and not the segment start: G's planted feet drift 2-3 cm
+    forward through a stance; a pin at the start pulled every one back by half that on average, the two-bone IK
+    straightened the knee to reach it, and old walks read as neutral (docs/results.md, stop 26).
     """
     pins = np.zeros((positions.shape[0], 2))
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)[:, [0, 2]]
-    for k, (start, _) in enumerate(held.segments):
+    for k, (start, stop) in enumerate(held.segments):
         mine = held.owner == k
-        pins[mine] = positions[start, [0, 2]] if ref is None else (positions[start, [0, 2]] + ref - ref[start])[mine]
+        moved = np.zeros((positions.shape[0], 2)) if ref is None else ref - ref[start]
+        anchor = (positions[start:stop, [0, 2]] - moved[start:stop]).mean(0)
+        pins[mine] = (anchor + moved)[mine]
     return pins
 
 

@@ -227,6 +227,23 @@ def test_fix_foot_contacts_on_constructed_skating() -> None:
     assert np.abs(fixed[:, [4, 8]][:, :, [0, 2]] - fixed[:1, [4, 8]][:, :, [0, 2]]).max() < 1e-3
 
 
+def test_the_pin_holds_a_drifting_foot_at_the_middle_of_its_drift() -> None:
+    """A network's planted foot drifts through its stance (G's walks: 2-3 cm forward). The pin holds it where it
+    stood on average over the contact, not where the contact began, so the fix moves the leg by half the drift at
+    most and not at all on average: a pin at the start pulled every stance foot 2.5 cm back, straightened the
+    knee, and an old walk read as neutral (docs/results.md, stop 26)."""
+    clean = _standing_sway()
+    contacts = features.foot_contacts(clean, FPS)
+    drift = clean.copy()
+    drift[..., 2] += np.linspace(0.0, 0.06, len(clean))[:, None]  # the whole body drifts 6 cm forward
+    fixed = footfix.fix_foot_contacts(drift, contacts, FPS)
+    moved = fixed[:, [3, 4, 7, 8], 2] - drift[:, [3, 4, 7, 8], 2]
+    assert np.abs(moved).max() == pytest.approx(0.03, abs=1e-3)
+    assert np.abs(moved.mean()) < 1e-3
+    held = drift[:, [3, 4, 7, 8], 2].mean(0)
+    np.testing.assert_allclose(fixed[:, [3, 4, 7, 8], 2], np.broadcast_to(held, moved.shape), atol=1e-3)
+
+
 def test_fix_foot_contacts_sets_a_hovering_planted_foot_down_on_the_inputs_floor() -> None:
     """A network output whose right foot hovers 7 cm above the floor while the input's stands (what G did to a
     CMU performer's right leg): with the input as reference the planted joints come down to within the margin of
