@@ -401,7 +401,8 @@ class _Evaluation:
             srows, factor = [], pace.pace_factor("style", style, model.paces)
             for clip in walks:
                 result = self._produce("reslgan", clip, style, 0, 1.0, "style")
-                warped = dataclasses.replace(clip, name=f"{clip.name}@pace", positions=result.input,
+                # the name keys the measurer's cache of input figures: one warped input per style's pace
+                warped = dataclasses.replace(clip, name=f"{clip.name}@pace-{style}", positions=result.input,
                                              features=feat.encode(result.input, fps),
                                              contacts=feat.foot_contacts(result.input, fps))  # fmt: skip
                 row = measure("reslgan@pace", style, warped, Output(result.final, result.projected, result.raw))
