@@ -82,9 +82,11 @@ def pin_targets(positions: np.ndarray, held: Held, reference: np.ndarray | None 
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)[:, [0, 2]]
     for k, (start, stop) in enumerate(held.segments):
         mine = held.owner == k
-        moved = np.zeros((positions.shape[0], 2)) if ref is None else ref - ref[start]
-        anchor = (positions[start:stop, [0, 2]] - moved[start:stop]).mean(0)
-        pins[mine] = (anchor + moved)[mine]
+        if ref is None:
+            pins[mine] = positions[start:stop, [0, 2]].mean(0)
+        else:
+            moved = ref - ref[start]  # the input foot's own motion since the segment start
+            pins[mine] = ((positions[start:stop, [0, 2]] - moved[start:stop]).mean(0) + moved)[mine]
     return pins
 
 

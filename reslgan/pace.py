@@ -4,11 +4,11 @@ Why: some styles walk at their own pace (real old walks here move at about two t
 With the input's velocities kept (the paper's promise, and the default ``keep``), such a style can change only
 the posture. ``reslgan stylize --pace style`` plays the stylised clip uniformly at the style's pace relative to
 neutral, measured on its training walks and stored in the model. G runs at the performer's own pace and its
-output (with the input, which the foot fix follows) is time-warped after it: a uniformly slowed walk keeps its
-stride at a slower cadence, which G never trained on, and warping before G made old less old to the judges
-(test walks, 3 seeds: old 0.82 -> 0.87 by warping after; docs/results.md). Only the timing changes: the root's
-floor path is the same curve (sampled more densely) and the feet touch down in the same order. A stream keeps
-its input's pace (it cannot wait for frames that have not come).
+output (with the input, which the foot fix follows) is time-warped after it. Why: a uniformly slowed walk keeps
+its stride at a slower cadence, which G never trained on, and warping before G made old less old to the judges
+(old: test walks, 3 seeds, 0.82 -> 0.87; train walks, 2 seeds, 0.87 / 0.82 -> 0.88 / 0.85; docs/results.md).
+Only the timing changes: the root's floor path is the same curve (sampled more densely) and the feet touch down
+in the same order. A stream keeps its input's pace (it cannot wait for frames that have not come).
 
 ``arc_length_path_error`` and ``touchdown_order`` are the two checks that the warp kept the content.
 """
