@@ -163,14 +163,15 @@ def _check_clip(positions: np.ndarray, fps: float, model_fps: float) -> np.ndarr
 
 
 def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet: bool = True,
-                raised: np.ndarray | None = None) -> StylizedClip:  # fmt: skip
+                dropped: np.ndarray | None = None) -> StylizedClip:  # fmt: skip
     """The exported motion of decoded output positions ``raw`` (T, 21, 3) for the input ``positions``.
 
     One IK onto the canonical skeleton; with ``fix_feet`` the feet are then pinned during the input's contacts
     (``reslgan.footfix``, pins following the input foot) and the legs of that IK re-solved onto the fix
     (``kinematics.refit_chain``: the fix keeps canonical bone lengths, so this reproduces it exactly).
-    ``raised`` (21,): how far (m) the input's joints were raised before G (a dropped posture's heights); the
-    planted feet are brought to the input's height plus that, not back to the input's own. Why: a CMU performer's
+    ``dropped`` (63,): the posture taken off the input's pose before G, as much of it as was taken (``--posture
+    drop`` times the strength); the planted feet are brought to the input's height less its heights, not back to
+    the input's own. Why: a CMU performer's
     ankles sit 2-5 cm lower over the same toes than the neutral training walks'; pulled back down under G's
     output hips, the legs straightened and old lost its knee bend (CMU 12_01 into old, seed 0: mean knee angle
     138 degrees in G's output, 157 after the fix; now 143).
@@ -186,8 +187,8 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
     projected = _fk(quats, root)
     contacts = features.foot_contacts(positions, fps)
     reference = np.array(positions, dtype=np.float64)
-    if raised is not None:
-        reference[..., 1] += np.asarray(raised, dtype=np.float64)
+    if dropped is not None:  # the heights G's input was given: where its planted feet should stand
+        reference[..., 1] -= np.asarray(dropped, dtype=np.float64).reshape(-1, 3)[:, 1]
     fixed = footfix.fix_foot_contacts(projected, contacts, fps, reference=reference)
     quats = refit_chain(quats, root, fixed, footfix.LEG_JOINTS)
     return StylizedClip(positions, raw, quats, root, contacts, projected)
@@ -231,7 +232,7 @@ def stylize_clips(
     # G runs at the performer's own pace; its output and the input are played at the style's pace after it
     clips = [warp(p, factor) for p, factor in zip(inputs, factors, strict=True)]
     raws = [warp(r, factor) for r, factor in zip(raws, factors, strict=True)]
-    done = [finish_clip(p, r, fps, fix_feet=fix_feet, raised=None if o is None else -strength * o.reshape(-1, 3)[:, 1])
+    done = [finish_clip(p, r, fps, fix_feet=fix_feet, dropped=None if o is None else strength * o)
             for p, r, o in zip(clips, raws, offsets, strict=True)]  # fmt: skip
     for clip, o in zip(done, offsets, strict=True):
         clip.dropped_posture = o

@@ -276,9 +276,8 @@ class _Evaluation:
                 out = np.array(clip.features, dtype=np.float64)
                 own = posture.performer_posture(out, self.reference, posture_mode)
                 out[:, : feat.N_POSE] += self.offsets[style] - (0.0 if own is None else own)
-                raised = None if own is None else -own.reshape(-1, 3)[:, 1]
                 return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet,
-                                           raised=raised)  # fmt: skip
+                                           dropped=own)  # fmt: skip
             if method == "gram":
                 out = baselines.gram_stylize(
                     refine, refine.mean, refine.std, clip.features, list(refs[style].exemplars), fps,
