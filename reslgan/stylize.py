@@ -174,7 +174,7 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
     the input's own. Why: a CMU performer's
     ankles sit 2-5 cm lower over the same toes than the neutral training walks'; pulled back down under G's
     output hips, the legs straightened and old lost its knee bend (CMU 12_01 into old, seed 0: mean knee angle
-    138 degrees in G's output, 157 after the fix; now 143).
+    138 degrees in G's output, 157 after the fix; 141 with this and the pin at the mean).
     """
     from reslgan import features, footfix
     from reslgan.kinematics import inverse_kinematics, refit_chain
