@@ -170,11 +170,11 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
     (``reslgan.footfix``, pins following the input foot) and the legs of that IK re-solved onto the fix
     (``kinematics.refit_chain``: the fix keeps canonical bone lengths, so this reproduces it exactly).
     ``dropped`` (63,): the posture taken off the input's pose before G, as much of it as was taken (``--posture
-    drop`` times the strength); the planted feet are brought to the input's height less its heights, not back to
-    the input's own. Why: a CMU performer's
-    ankles sit 2-5 cm lower over the same toes than the neutral training walks'; pulled back down under G's
-    output hips, the legs straightened and old lost its knee bend (CMU 12_01 into old, seed 0: mean knee angle
-    138 degrees in G's output, 157 after the fix; 141 with this and the pin at the mean).
+    drop`` times the strength); the planted feet are brought to the heights G's input had, not back to the
+    input's own. Why: a CMU performer's ankles sit 2-5 cm lower over the same toes than the neutral training
+    walks'; pulled back down under G's output hips, the legs straightened and old lost its knee bend (CMU 12_01
+    into old, seed 0: mean knee angle 138 degrees in G's output, 157 after the fix; 141 with this and the pin at
+    the mean).
     """
     from reslgan import features, footfix
     from reslgan.kinematics import inverse_kinematics, refit_chain

@@ -340,32 +340,42 @@ def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> N
 
 
 @pytest.mark.shared
+class _SameModel:
+    """A stand-in network whose output is its input, with a neutral reference: what is left is the posture step."""
+
+    styles, fps, paces = ["same"], FPS, {}
+
+    def __init__(self, features_: np.ndarray, offset: np.ndarray) -> None:
+        """The reference is the clip's own 120-frame windows (half overlapping) with ``offset`` (63,) taken off
+        their pose: the clip then stands exactly ``offset`` away from it (fewer than 16 windows: every one is a
+        neighbour of every clip window)."""
+        from reslgan.posture import NeutralReference
+        from reslgan.windows import window_starts
+
+        wins = np.stack([features_[a : a + 120] for a in window_starts(len(features_), 120, 60)])
+        assert len(wins) < 16
+        wins[..., : features.N_POSE] -= offset
+        self.reference = NeutralReference.of_windows(wins)
+
+    def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
+        return [np.array(f) for f in clips]
+
+
 def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(shared_mocap: Path) -> None:
     """--posture drop (the default) moves the input's mean pose to the neutral reference's at its speed before G,
     as part of the change the strength scales; keep leaves it. A stand-in network that returns its input shows
     exactly what the step does on a real CMU walk whose 'neutral reference' is the walk itself 3 cm further back."""
-    from reslgan.posture import NeutralReference, offset_size
-    from reslgan.windows import window_starts
+    from reslgan.posture import offset_size
 
     positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
     feats = features.encode(positions, FPS)
     lean = np.zeros((21, 3))
     lean[9:, 2] = 0.03  # the trunk, head and arms 3 cm forward (local z) of the reference's
     lean = lean.ravel()
-    wins = np.stack([feats[a : a + 120] for a in window_starts(len(feats), 120, 60)])
-    assert len(wins) < 16  # every reference window is a neighbour of every clip window: the offset is exact
-    wins[..., : features.N_POSE] -= lean
-
-    class SameModel:
-        """A stand-in network whose output is its input: what is left is the posture step."""
-
-        styles, fps, paces, reference = ["same"], FPS, {}, NeutralReference.of_windows(wins)
-
-        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
-            return [np.array(f) for f in clips]
+    same = _SameModel(feats, lean)
 
     def pose_change(strength: float, posture: str) -> np.ndarray:
-        clip = stylize.stylize_clip(SameModel(), positions, FPS, "same", fix_feet=False, strength=strength,
+        clip = stylize.stylize_clip(same, positions, FPS, "same", fix_feet=False, strength=strength,
                                     posture=posture)  # fmt: skip
         if posture == "drop":
             np.testing.assert_allclose(clip.dropped_posture, lean, atol=1e-9)
@@ -379,11 +389,11 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     assert np.abs(pose_change(0.0, "drop")).max() < 1e-6  # strength 0 is still the input
     assert np.abs(pose_change(1.0, "keep")).max() < 1e-6
     # The posture is the performer's at their own pace: a slowed-down clip drops the same offset.
-    slowed = stylize.stylize_clip(SameModel(), positions, FPS, "same", fix_feet=False, pace=0.7)
+    slowed = stylize.stylize_clip(same, positions, FPS, "same", fix_feet=False, pace=0.7)
     assert len(slowed.input) > len(positions)
     np.testing.assert_allclose(slowed.dropped_posture, lean, atol=1e-9)
     with pytest.raises(ValueError, match="unknown posture mode 'stand'"):
-        stylize.stylize_clip(SameModel(), positions, FPS, "same", posture="stand")
+        stylize.stylize_clip(same, positions, FPS, "same", posture="stand")
 
 
 def test_pace_plays_the_networks_output_at_the_styles_pace(shared_mocap: Path) -> None:
@@ -429,26 +439,15 @@ def test_the_foot_fix_keeps_the_feet_where_the_dropped_posture_put_them(shared_m
     """A performer who stands 3 cm lower over the same toes than the neutral reference (the CMU walks: their
     ankles sit 2-5 cm lower) is raised 3 cm by the posture drop. The foot fix must then plant the feet at the
     input's height plus that, not pull them back down under the raised hips: that straightened the legs."""
-    from reslgan.posture import NeutralReference
-    from reslgan.windows import window_starts
-
     positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
-    feats = features.encode(positions, FPS)
     lower = np.zeros((21, 3))
     lower[:, 1] = -0.03
     lower[list(features.TOES), 1] = 0.0  # the same toes: the floor is the same
-    wins = np.stack([feats[a : a + 120] for a in window_starts(len(feats), 120, 60)])
-    wins[..., : features.N_POSE] -= lower.ravel()
-
-    class SameModel:
-        styles, fps, paces, reference = ["same"], FPS, {}, NeutralReference.of_windows(wins)
-
-        def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
-            return [np.array(f) for f in clips]
+    same = _SameModel(features.encode(positions, FPS), lower.ravel())
 
     contacts = features.foot_contacts(positions, FPS)
     for posture, raised in (("drop", 0.03), ("keep", 0.0)):
-        clip = stylize.stylize_clip(SameModel(), positions, FPS, "same", posture=posture)
+        clip = stylize.stylize_clip(same, positions, FPS, "same", posture=posture)
         for column, joint in ((0, 3), (2, 7)):  # the planted ankles
             planted = contacts[:, column] > 0.5
             lift = float(np.mean(clip.final[planted, joint, 1] - positions[planted, joint, 1]))
