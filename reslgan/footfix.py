@@ -6,7 +6,8 @@ where the output had it on average over the segment, blending in and out over a 
 never jumps (given the input as ``reference``, the pin moves as the input's foot did within the segment,
 so a planted foot keeps its natural roll and a clean input passes through unchanged; without it the pin
 is frozen). With the reference, a planted foot more than 1 cm above or below the input's is
-also moved to within 1 cm of the input's height, so it touches the floor where the input's does. The leg
+also moved to within 1 cm of the input's height, so it touches the floor where the input's does, and on no
+frame of the contact does it stand more than 2 cm off that (so it leaves the floor when the input's does). The leg
 then follows by analytic two-bone IK (hip fixed, knee in the plane the output's knee chose), so the thigh
 and shin keep their lengths exactly and the toe is carried with the ankle and turned towards its own pin.
 Only the legs move; everything else is the output unchanged.
@@ -33,6 +34,9 @@ assert tuple(leg[k] for leg in _LEGS for k in (2, 3)) == CONTACT_JOINTS
 LEG_JOINTS = [j for leg in _LEGS for j in leg[:3]]
 #: A planted output joint within this much (m) of the input's height is left at its height (``height_offsets``).
 LIFT_MARGIN_M = 0.01
+#: On every frame a contact holds, a planted output joint stands within this much (m) of its segment's height
+#: (``height_offsets``).
+HEIGHT_BAND_M = 0.02
 
 
 def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:
@@ -90,18 +94,26 @@ def pin_targets(positions: np.ndarray, held: Held, reference: np.ndarray | None 
     return pins
 
 
-def height_offsets(joint: np.ndarray, reference: np.ndarray, held: Held, margin_m: float) -> np.ndarray:
+def height_offsets(
+    joint: np.ndarray, reference: np.ndarray, held: Held, margin_m: float, band_m: float = HEIGHT_BAND_M
+) -> np.ndarray:
     """How far (m, per frame) one planted output joint (T, 3) stands above the input's (T, 3): what to lower it by.
 
     Per contact segment one constant: the joint's mean height over the segment above the input's (below: < 0),
-    shrunk towards 0 by ``margin_m`` (a foot within that of the input's height is left alone), on the frames the
-    segment holds (as the pins); the caller ramps it with the pin weight. Why constant: a foot moved by the same
-    amount through its stance keeps its own roll, and the swing stays as G made it.
+    shrunk towards 0 by ``margin_m`` (a foot within that of the input's height is left alone). On each frame the
+    segment holds (as the pins; the caller ramps it with the pin weight), the joint is then moved by more where it
+    would still stand more than ``band_m`` above or below the input's plus that constant. Why constant: a foot moved
+    by the same amount through its stance keeps its own roll, and the swing stays as G made it. Why the band: G
+    lifted a foot 3 cm before the input's at the end of a stance, so the output's foot left the floor early and
+    touched down twice (docs/results.md, stop 27).
     """
     offsets = np.zeros(joint.shape[0])
+    above = joint[:, 1] - reference[:, 1]
     for k, (start, stop) in enumerate(held.segments):
-        mean = float(np.mean(joint[start:stop, 1] - reference[start:stop, 1]))
-        offsets[held.owner == k] = np.sign(mean) * max(0.0, abs(mean) - margin_m)
+        mean = float(np.mean(above[start:stop]))
+        mine = held.owner == k
+        constant = np.sign(mean) * max(0.0, abs(mean) - margin_m)
+        offsets[mine] = above[mine] - np.clip(above[mine] - constant, -band_m, band_m)
     return offsets
 
 
