@@ -166,7 +166,8 @@ def fix_foot_contacts(
     (CMU 12_01), which a frozen pin would undo. With ``reference`` a planted joint more than ``lift_margin_m``
     above or below the input's (its mean over the segment) is also moved by that excess (``height_offsets``):
     G lifted a CMU performer's right foot 4-6 cm through its stances, so it hovered and never touched down
-    (docs/results.md, stop 24); without ``reference`` heights are left as they are. Bone lengths
+    (docs/results.md, stop 24); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that
+    (stop 27); without ``reference`` heights are left as they are. Bone lengths
     of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
     0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
     1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).

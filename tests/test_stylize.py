@@ -280,13 +280,13 @@ def test_a_planted_foot_that_lifts_early_is_held_within_two_centimetres_of_the_i
     contacts = np.ones((len(clean), 4))
     contacts[120:, 2:] = 0  # the input's right foot is planted for the first 2 s
     lift = np.zeros(len(clean))
-    lift[100:] = np.minimum(np.arange(len(clean) - 100) * 0.002, 0.08)  # G lifts it from frame 100, 4 cm by 120
+    lift[100:] = np.minimum(np.arange(len(clean) - 100) * 0.002, 0.08)  # G lifts it from frame 100: 3.8 cm by 119
     early = clean.copy()
     knee, ankle = footfix.two_bone_ik(clean[:, 5], clean[:, 6], clean[:, 7], clean[:, 7] + lift[:, None] * [0, 1, 0])
     early[:, 6], early[:, 7], early[:, 8] = knee, ankle, clean[:, 8] + (ankle - clean[:, 7])
     fixed = footfix.fix_foot_contacts(early, contacts, FPS, reference=clean)
     above = fixed[:120, [7, 8], 1] - clean[:120, [7, 8], 1]
-    assert above.max() == pytest.approx(footfix.HEIGHT_BAND_M, abs=1e-6)  # 4 cm lifted, 2 cm left
+    assert above.max() == pytest.approx(footfix.HEIGHT_BAND_M, abs=1e-6)  # 3.8 cm lifted, 2 cm left
     np.testing.assert_allclose(above[:110], early[:110, [7, 8], 1] - clean[:110, [7, 8], 1], atol=1e-9)
     np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(early), atol=1e-9)
     np.testing.assert_allclose(fixed[135:], early[135:], atol=1e-12)  # past the 0.2-s ramp the swing is G's own
