@@ -359,7 +359,6 @@ def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> N
     assert not pace.order_kept(contacts, features.foot_contacts(lifted.final, FPS), 1.0, FPS)
 
 
-@pytest.mark.shared
 class _SameModel:
     """A stand-in network whose output is its input, with a neutral reference: what is left is the posture step."""
 
@@ -381,6 +380,7 @@ class _SameModel:
         return [np.array(f) for f in clips]
 
 
+@pytest.mark.shared
 def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(shared_mocap: Path) -> None:
     """--posture drop (the default) moves the input's mean pose to the neutral reference's at its speed before G,
     as part of the change the strength scales; keep leaves it. A stand-in network that returns its input shows
@@ -416,6 +416,7 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
         stylize.stylize_clip(same, positions, FPS, "same", posture="stand")
 
 
+@pytest.mark.shared
 def test_pace_plays_the_networks_output_at_the_styles_pace(shared_mocap: Path) -> None:
     """--pace runs G on the input at the performer's own pace and plays its output (and the input) at the style's
     pace after it: G never sees a uniformly slowed walk (long strides at a slow cadence), which it was not trained
@@ -455,6 +456,7 @@ def _knee_angles(positions: np.ndarray) -> np.ndarray:
     return np.stack(out, axis=1)
 
 
+@pytest.mark.shared
 def test_the_foot_fix_keeps_the_feet_where_the_dropped_posture_put_them(shared_mocap: Path) -> None:
     """A performer who stands 3 cm lower over the same toes than the neutral reference (the CMU walks: their
     ankles sit 2-5 cm lower) is raised 3 cm by the posture drop. The foot fix must then plant the feet at the
