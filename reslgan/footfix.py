@@ -9,7 +9,9 @@ is frozen). With the reference, a planted foot more than 1 cm above or below the
 also moved to within 1 cm of the input's height, so it touches the floor where the input's does, and on no
 frame of the contact does it stand more than 2 cm off that (so it leaves the floor when the input's does). The leg
 then follows by analytic two-bone IK (hip fixed, knee in the plane the output's knee chose), so the thigh
-and shin keep their lengths exactly and the toe is carried with the ankle and turned towards its own pin.
+and shin keep their lengths exactly and the toe is carried with the ankle and turned towards its own pin. A
+target that would straighten the leg into its last few centimetres of reach is reached only softly
+(``soft_reach``), so the knee keeps a bend rather than snapping straight.
 Only the legs move; everything else is the output unchanged.
 """
 
@@ -37,6 +39,8 @@ LIFT_MARGIN_M = 0.01
 #: On every frame a contact holds, a planted output joint stands within this much (m) of its segment's height
 #: (``height_offsets``).
 HEIGHT_BAND_M = 0.02
+#: The last stretch (m) of a leg's reach that the fix eases into rather than reaching (``soft_reach``).
+SOFT_REACH_M = 0.04
 
 
 def contact_segments(contact: np.ndarray) -> list[tuple[int, int]]:
@@ -117,6 +121,29 @@ def height_offsets(
     return offsets
 
 
+def soft_reach(
+    hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray, soft_m: float = SOFT_REACH_M
+) -> np.ndarray:
+    """``target`` (T, 3) for the ankle, brought towards the hip where reaching it would straighten the leg into the
+    last ``soft_m`` of its reach (thigh + shin): the reach there eases towards full along
+    ``full - soft_m * exp(-(d - (full - soft_m)) / soft_m)`` (soft IK) and never grows past the leg's own
+    (``ankle``'s) when that is longer. ``soft_m = 0``: the target unchanged.
+
+    Why: near full extension the knee moves centimetres for every millimetre of reach. Lowering a pushing-off
+    foot by 1 cm straightened G's bent stance knee and swung it 4-5 cm back and 4 cm sideways, and a tired walk
+    read as neutral (docs/results.md, stop 28); the ankle stands at most ``soft_m / e`` (1.5 cm) short instead.
+    """
+    if soft_m <= 0:
+        return target
+    full = np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
+    reach = target - hip
+    wanted = np.linalg.norm(reach, axis=-1)
+    start = full - soft_m
+    eased = np.where(wanted > start, start + soft_m * (1.0 - np.exp(-(wanted - start) / soft_m)), wanted)
+    granted = np.minimum(wanted, np.maximum(eased, np.linalg.norm(ankle - hip, axis=-1)))
+    return hip + reach * (granted / np.maximum(wanted, _EPS))[:, None]
+
+
 def two_bone_ik(
     hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +182,7 @@ def fix_foot_contacts(
     *,
     reference: np.ndarray | None = None,
     lift_margin_m: float = LIFT_MARGIN_M,
+    soft_reach_m: float = SOFT_REACH_M,
 ) -> np.ndarray:
     """Output positions (T, 21, 3) with the feet pinned during the input's contact segments.
 
@@ -167,7 +195,8 @@ def fix_foot_contacts(
     above or below the input's (its mean over the segment) is also moved by that excess (``height_offsets``):
     G lifted a CMU performer's right foot 4-6 cm through its stances, so it hovered and never touched down
     (docs/results.md, stop 24); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that
-    (stop 27); without ``reference`` heights are left as they are. Bone lengths
+    (stop 27); without ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a
+    leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). Bone lengths
     of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
     0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
     1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
@@ -202,7 +231,7 @@ def fix_foot_contacts(
             drop_t = height_offsets(toe, ref_t, held_t, lift_margin_m)
             shift[:, 1] = -(w_a * drop_a + toe_share * drop_t)
         moved = (w_a > 0) | (w_t > 0)
-        new_knee, new_ankle = two_bone_ik(hip, knee, ankle, ankle + shift)
+        new_knee, new_ankle = two_bone_ik(hip, knee, ankle, soft_reach(hip, knee, ankle, ankle + shift, soft_reach_m))
         new_knee = np.where(moved[:, None], new_knee, knee)
         new_ankle = np.where(moved[:, None], new_ankle, ankle)
         # Toe: carried with the ankle, then turned about it towards its pin (foot length kept).

@@ -164,8 +164,8 @@ def test_broken_bvh_raises_bvherror(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------- foot fix
 
 
-def _standing_sway(t_frames: int = 240) -> np.ndarray:
-    """Canonical positions of a person standing still (knees a little bent, feet flat) swaying the arms."""
+def _standing_sway(t_frames: int = 240, knee_deg: float = 40.0) -> np.ndarray:
+    """Canonical positions of a person standing still (knees bent ``knee_deg``, feet flat) swaying the arms."""
     from scipy.spatial.transform import Rotation
 
     from reslgan.kinematics import forward_kinematics
@@ -173,9 +173,9 @@ def _standing_sway(t_frames: int = 240) -> np.ndarray:
     t = np.arange(t_frames) / FPS
     quats = np.tile([0.0, 0.0, 0.0, 1.0], (t_frames, 21, 1))
     for hip, knee, ankle in ((1, 2, 3), (5, 6, 7)):
-        quats[:, hip] = Rotation.from_euler("x", np.full((t_frames, 1), -20.0), degrees=True).as_quat()
-        quats[:, knee] = Rotation.from_euler("x", np.full((t_frames, 1), 40.0), degrees=True).as_quat()
-        quats[:, ankle] = Rotation.from_euler("x", np.full((t_frames, 1), -20.0), degrees=True).as_quat()
+        quats[:, hip] = Rotation.from_euler("x", np.full((t_frames, 1), -knee_deg / 2), degrees=True).as_quat()
+        quats[:, knee] = Rotation.from_euler("x", np.full((t_frames, 1), knee_deg), degrees=True).as_quat()
+        quats[:, ankle] = Rotation.from_euler("x", np.full((t_frames, 1), -knee_deg / 2), degrees=True).as_quat()
     quats[:, 13] = Rotation.from_euler("z", (-60 + 20 * np.sin(2 * np.pi * t))[:, None], degrees=True).as_quat()
     trans = np.broadcast_to(CANONICAL.offsets, (t_frames, 21, 3)).copy()
     pos, _ = forward_kinematics(CANONICAL, quats, trans)
@@ -290,6 +290,61 @@ def test_a_planted_foot_that_lifts_early_is_held_within_two_centimetres_of_the_i
     np.testing.assert_allclose(above[:110], early[:110, [7, 8], 1] - clean[:110, [7, 8], 1], atol=1e-9)
     np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(early), atol=1e-9)
     np.testing.assert_allclose(fixed[135:], early[135:], atol=1e-12)  # past the 0.2-s ramp the swing is G's own
+
+
+def _knee_angles(positions: np.ndarray) -> np.ndarray:
+    """Interior knee angles (T, 2) in degrees, left and right (180: straight)."""
+    angles = []
+    for hip, knee, ankle in ((1, 2, 3), (5, 6, 7)):
+        up, down = positions[:, hip] - positions[:, knee], positions[:, ankle] - positions[:, knee]
+        cos = np.sum(up * down, axis=1) / np.linalg.norm(up, axis=1) / np.linalg.norm(down, axis=1)
+        angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return np.stack(angles, axis=1)
+
+
+def test_soft_reach_eases_into_the_last_stretch_of_a_legs_reach() -> None:
+    """Soft IK: a target within reach short of the last ``soft_m`` is left alone; one at (or past) full reach is
+    granted ``full - soft_m / e`` (1.47 cm short for 4 cm); a target is never brought closer than the leg's own
+    ankle."""
+    hip = np.zeros((3, 3))
+    knee = np.array([[0.0, -0.30, 0.15]] * 3)
+    ankle = knee + [0.0, -0.40, -0.15]
+    full = np.linalg.norm(knee - hip, axis=1) + np.linalg.norm(ankle - knee, axis=1)
+    own = np.linalg.norm(ankle - hip, axis=1)
+    assert own[0] < full[0] - 0.04  # the leg's own reach is outside the soft stretch
+    targets = np.array([[0.0, -(full[0] - 0.05), 0.0], [0.0, -full[0], 0.0], [0.0, -(full[0] + 0.10), 0.0]])
+    granted = footfix.soft_reach(hip, knee, ankle, targets, 0.04)
+    np.testing.assert_allclose(granted[0], targets[0], atol=1e-12)
+    np.testing.assert_allclose(-granted[1, 1], full[1] - 0.04 * np.exp(-1.0), atol=1e-12)
+    np.testing.assert_allclose(-granted[2, 1], full[2] - 0.04 * np.exp(-3.5), atol=1e-12)  # never full reach
+    np.testing.assert_array_equal(footfix.soft_reach(hip, knee, ankle, targets, 0.0), targets)
+    knee, straight = np.array([[0.0, -0.35, 0.02]] * 3), np.array([[0.0, -0.78, 0.0]] * 3)  # 1.1 mm from full
+    np.testing.assert_allclose(footfix.soft_reach(hip, knee, straight, straight + [0.0, -0.02, 0.0], 0.04),
+                               straight, atol=1e-12)  # fmt: skip
+
+
+def test_lowering_a_nearly_straight_stance_leg_keeps_its_knee_bend() -> None:
+    """G stood a tired walk's stance leg higher than the input's with the knee nearly straight. Lowering the foot
+    its last centimetre with a hard IK straightened the knee and swung it 4-5 cm (seed 1, CMU 12_01 into tired read
+    as neutral); the soft reach keeps the bend: the ankle stays up, the toe turns down onto the input's floor (within
+    the margin), and the foot is planted where the input's is."""
+    clean = _standing_sway(knee_deg=20.0)
+    contacts = features.foot_contacts(clean, FPS)
+    assert contacts.min() == 1.0
+    raised = clean.copy()
+    raised[..., 1] += 0.02  # the whole body 2 cm up: each planted joint stands 1 cm past the margin
+    hard = footfix.fix_foot_contacts(raised, contacts, FPS, reference=clean, soft_reach_m=0.0)
+    soft = footfix.fix_foot_contacts(raised, contacts, FPS, reference=clean)
+    np.testing.assert_allclose(hard[:, [3, 4, 7, 8], 1] - clean[:, [3, 4, 7, 8], 1], footfix.LIFT_MARGIN_M, atol=1e-6)
+    assert np.linalg.norm(hard[:, [2, 6]] - raised[:, [2, 6]], axis=-1).min() > 0.04  # the knee pops: 4.1 cm
+    np.testing.assert_allclose(_knee_angles(hard), 172.3, atol=0.05)  # from 160 degrees
+    assert np.linalg.norm(soft[:, [2, 6]] - raised[:, [2, 6]], axis=-1).max() < 2e-4
+    np.testing.assert_allclose(_knee_angles(soft), 160.0, atol=1e-6)
+    np.testing.assert_allclose(soft[:, [3, 7], 1] - clean[:, [3, 7], 1], 0.02, atol=1e-5)  # the ankles as G had them
+    np.testing.assert_allclose(soft[:, [4, 8], 1] - clean[:, [4, 8], 1], footfix.LIFT_MARGIN_M, atol=2e-4)
+    assert metrics.contacts_kept(clean, soft, FPS) == 1.0
+    for fixed in (hard, soft):
+        np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(raised), atol=1e-9)
 
 
 @pytest.mark.shared
@@ -477,6 +532,7 @@ def test_the_foot_fix_keeps_the_feet_where_the_dropped_posture_put_them(shared_m
         # The fix moved the feet along with the legs, so it bent or straightened the knees by little.
         bend = np.abs(_knee_angles(clip.final) - _knee_angles(clip.projected)).mean()
         assert bend < 1.5, (posture, bend)
+
 
 # ------------------------------------------------------------------------------------ one path, batches
 
