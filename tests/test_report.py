@@ -197,3 +197,16 @@ def test_report_in_chromium_at_1280(evaluated: Path, tmp_path: Path) -> None:
     keep = os.environ.get("RESLGAN_REPORT_SCREENSHOT")  # to look at it: set a path
     if keep:
         shutil.copy(shot, keep)
+
+
+def test_style_bars_want_one_row_per_style(tmp_path: Path) -> None:
+    """The summary holds a row per style for each action group (walk+turn, run, all); given them all, the bars drew
+    every style three times with the last group's value (stop 28), so more than one row per style is an error."""
+    from reslgan.evaluate.figures import style_bars
+
+    rows = [{"method": "reslgan", "style": s, "group": g, "SRA": v, "SRA_pose": v}
+            for s in ("old", "tired") for g, v in (("walk+turn", 0.9), ("run", 0.5), ("all", 0.75))]  # fmt: skip
+    with pytest.raises(ValueError, match=r"more than one row per style \(old, tired\)"):
+        style_bars(tmp_path / "bars.png", rows, "reslgan", [("SRA", "SRA")])
+    walks = [r for r in rows if r["group"] == "walk+turn"]
+    assert style_bars(tmp_path / "bars.png", walks, "reslgan", [("SRA", "SRA")]).stat().st_size > 0

@@ -237,7 +237,8 @@ def style_bars(
     goal_lines: Mapping[str, float] | None = None,
     title: str = "",
 ) -> Path:
-    """One panel per metric (column, label), one bar per target style, for one method (its per-style rows).
+    """One panel per metric (column, label), one bar per target style, for one method (its per-style rows: one
+    row per style, so pass one action group).
 
     Where a style falls short is what a per-method mean hides (one style unrecognised pulls SRA down);
     ``goal_lines`` (column -> value) draws each goal as a dashed line. Shares (0..1) are drawn as %.
@@ -246,6 +247,9 @@ def style_bars(
     by_style = {str(r["style"]): r for r in rows if r["method"] == method}
     if not styles:
         raise ValueError(f"style_bars: no per-style rows of method {method!r}")
+    if len(set(styles)) != len(styles):
+        repeated = sorted({s for s in styles if styles.count(s) > 1})
+        raise ValueError(f"style_bars: more than one row per style ({', '.join(repeated)}); pass one action group")
     fig = Figure(figsize=(min(11.0, 1.6 + 0.5 * len(styles) * len(metrics) + 1.2 * len(metrics)), 2.8))
     axes = fig.subplots(1, len(metrics), squeeze=False)[0]
     for k, (ax, (column, label)) in enumerate(zip(axes, metrics, strict=True)):

@@ -462,10 +462,14 @@ class _Evaluation:
                                          f"Fig. 6: key-joint spectra, {style}")  # fmt: skip
             out.append((p, f"Fig. 6, {style}: key-joint Fourier magnitude (mean over clips) vs the style's exemplars"))
         lead = report_method(self.methods)
-        if lead is not None and any(r["method"] == lead and r["style"] != "all" for r in summary_rows):
+        # The per-style goals are asked of walks and turns; clips of other actions only: all clips.
+        group = "walk+turn" if any(r["group"] == "walk+turn" for r in summary_rows) else "all"
+        bar_rows = [r for r in summary_rows if r["group"] == group]
+        if lead is not None and any(r["method"] == lead and r["style"] != "all" for r in bar_rows):
             goal_lines = {g.column: g.threshold for g in load_goals() if g.column in ("SRA", "SRA_pose")}
-            p = figures.style_bars(fig_dir / "style_bars.png", summary_rows, lead, _STYLE_BAR_METRICS, goal_lines,
-                                   f"{lead}: style recognised per target style (all clips)")  # fmt: skip
+            where = "walks and turns" if group == "walk+turn" else "all clips"
+            p = figures.style_bars(fig_dir / "style_bars.png", bar_rows, lead, _STYLE_BAR_METRICS, goal_lines,
+                                   f"{lead}: style recognised per target style ({where})")  # fmt: skip
             out.insert(0, (p, f"{lead} per target style: SRA and pose-only SRA, the goals dashed"))
         overall = [r for r in summary_rows if r["style"] == "all" and r["group"] == "all"]
         ablation = [m for m in self.methods if m not in BASELINE_METHODS]
