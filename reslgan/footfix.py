@@ -131,7 +131,8 @@ def soft_reach(
 
     Why: near full extension the knee moves centimetres for every millimetre of reach. Lowering a pushing-off
     foot by 1 cm straightened G's bent stance knee and swung it 4-5 cm back and 4 cm sideways, and a tired walk
-    read as neutral (docs/results.md, stop 28); the ankle stands at most ``soft_m / e`` (1.5 cm) short instead.
+    read as neutral (docs/results.md, stop 28). The ankle then stands up to ``soft_m / e`` (1.5 cm) short of the
+    target, or, where G's leg is already straighter than the eased reach, where G's own leg reaches.
     """
     if soft_m <= 0:
         return target
