@@ -293,13 +293,13 @@ def test_a_planted_foot_that_lifts_early_is_held_within_two_centimetres_of_the_i
 
 
 def _knee_angles(positions: np.ndarray) -> np.ndarray:
-    """Interior knee angles (T, 2) in degrees, left and right (180: straight)."""
-    angles = []
+    """(T, 2) hip-knee-ankle angle (degrees) of the left and right leg."""
+    out = []
     for hip, knee, ankle in ((1, 2, 3), (5, 6, 7)):
-        up, down = positions[:, hip] - positions[:, knee], positions[:, ankle] - positions[:, knee]
-        cos = np.sum(up * down, axis=1) / np.linalg.norm(up, axis=1) / np.linalg.norm(down, axis=1)
-        angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return np.stack(angles, axis=1)
+        a, b = positions[:, hip] - positions[:, knee], positions[:, ankle] - positions[:, knee]
+        cos = (a * b).sum(-1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)
+        out.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return np.stack(out, axis=1)
 
 
 def test_soft_reach_eases_into_the_last_stretch_of_a_legs_reach() -> None:
@@ -499,16 +499,6 @@ def test_pace_plays_the_networks_output_at_the_styles_pace(shared_mocap: Path) -
     np.testing.assert_allclose(slow.input, pace.warp(positions, 0.7), atol=1e-12)
     np.testing.assert_allclose(slow.raw, pace.warp(own.raw, 0.7), atol=1e-9)
     assert pace.arc_length_path_error(positions, slow.final) < 1e-4  # the resampled curve, to 0.1 mm
-
-
-def _knee_angles(positions: np.ndarray) -> np.ndarray:
-    """(T, 2) hip-knee-ankle angle (degrees) of the left and right leg."""
-    out = []
-    for hip, knee, ankle in ((1, 2, 3), (5, 6, 7)):
-        a, b = positions[:, hip] - positions[:, knee], positions[:, ankle] - positions[:, knee]
-        cos = (a * b).sum(-1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)
-        out.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-    return np.stack(out, axis=1)
 
 
 @pytest.mark.shared
