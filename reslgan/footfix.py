@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from reslgan.features import ANKLES, TOES, estimate_floor
 from reslgan.skeleton import CANONICAL, CONTACT_JOINTS
 
 _EPS = 1e-9
@@ -99,7 +100,12 @@ def pin_targets(positions: np.ndarray, held: Held, reference: np.ndarray | None 
 
 
 def height_offsets(
-    joint: np.ndarray, reference: np.ndarray, held: Held, margin_m: float, band_m: float = HEIGHT_BAND_M
+    joint: np.ndarray,
+    reference: np.ndarray,
+    held: Held,
+    margin_m: float,
+    band_m: float = HEIGHT_BAND_M,
+    floor: float | None = None,
 ) -> np.ndarray:
     """How far (m, per frame) one planted output joint (T, 3) stands above the input's (T, 3): what to lower it by.
 
@@ -109,7 +115,10 @@ def height_offsets(
     would still stand more than ``band_m`` above or below the input's plus that constant. Why constant: a foot moved
     by the same amount through its stance keeps its own roll, and the swing stays as G made it. Why the band: G
     lifted a foot 3 cm before the input's at the end of a stance, so the output's foot left the floor early and
-    touched down twice (docs/results.md, stop 27).
+    touched down twice (docs/results.md, stop 27). ``floor`` (m): the input's rest height of this joint type; a
+    held joint is then never left below it, or below the input's joint where that is lower. Why: G pressed its
+    planted toes 1-2 cm under the input's floor (active, tired), the output's own floor estimate sank with them,
+    and a toe rising at the end of a stance read as lifted off and down again (docs/results.md, stop 29).
     """
     offsets = np.zeros(joint.shape[0])
     above = joint[:, 1] - reference[:, 1]
@@ -118,6 +127,9 @@ def height_offsets(
         mine = held.owner == k
         constant = np.sign(mean) * max(0.0, abs(mean) - margin_m)
         offsets[mine] = above[mine] - np.clip(above[mine] - constant, -band_m, band_m)
+        if floor is not None:  # what it may be lowered by: down to the floor, or to the input's joint if lower
+            lowest = np.minimum(floor, reference[mine, 1])
+            offsets[mine] = np.minimum(offsets[mine], joint[mine, 1] - lowest)
     return offsets
 
 
@@ -184,6 +196,7 @@ def fix_foot_contacts(
     reference: np.ndarray | None = None,
     lift_margin_m: float = LIFT_MARGIN_M,
     soft_reach_m: float = SOFT_REACH_M,
+    above_floor: bool = True,
 ) -> np.ndarray:
     """Output positions (T, 21, 3) with the feet pinned during the input's contact segments.
 
@@ -197,7 +210,9 @@ def fix_foot_contacts(
     G lifted a CMU performer's right foot 4-6 cm through its stances, so it hovered and never touched down
     (docs/results.md, stop 24); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that
     (stop 27); without ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a
-    leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). Bone lengths
+    leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). With ``reference`` and
+    ``above_floor`` a held joint never stands below the reference's floor (``features.estimate_floor`` of its joint
+    type) unless the reference's joint does (stop 29). Bone lengths
     of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
     0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
     1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
@@ -213,6 +228,9 @@ def fix_foot_contacts(
         if reference.shape != positions.shape:
             raise ValueError(f"reference must be {positions.shape} like positions, got {reference.shape}")
     blend = max(1, int(round(blend_s * fps)))
+    floors = (None, None)
+    if reference is not None and above_floor:
+        floors = (estimate_floor(reference, ANKLES), estimate_floor(reference, TOES))
     out = positions.copy()
     for hip_j, knee_j, ankle_j, toe_j, c_ankle, c_toe in _LEGS:
         hip, knee, ankle, toe = (positions[:, j] for j in (hip_j, knee_j, ankle_j, toe_j))
@@ -228,8 +246,8 @@ def fix_foot_contacts(
         shift = np.zeros_like(ankle)
         shift[:, [0, 2]] = w_a[:, None] * (pin_a - ankle[:, [0, 2]]) + toe_share[:, None] * (pin_t - toe[:, [0, 2]])
         if reference is not None:  # a planted foot above or below the input's is moved onto the input's floor
-            drop_a = height_offsets(ankle, ref_a, held_a, lift_margin_m)
-            drop_t = height_offsets(toe, ref_t, held_t, lift_margin_m)
+            drop_a = height_offsets(ankle, ref_a, held_a, lift_margin_m, floor=floors[0])
+            drop_t = height_offsets(toe, ref_t, held_t, lift_margin_m, floor=floors[1])
             shift[:, 1] = -(w_a * drop_a + toe_share * drop_t)
         moved = (w_a > 0) | (w_t > 0)
         new_knee, new_ankle = two_bone_ik(hip, knee, ankle, soft_reach(hip, knee, ankle, ankle + shift, soft_reach_m))

@@ -292,6 +292,25 @@ def test_a_planted_foot_that_lifts_early_is_held_within_two_centimetres_of_the_i
     np.testing.assert_allclose(fixed[135:], early[135:], atol=1e-12)  # past the 0.2-s ramp the swing is G's own
 
 
+def test_a_planted_foot_pressed_under_the_inputs_floor_is_lifted_onto_it() -> None:
+    """G pressed planted toes 1-2 cm under the input's floor (seed 0, active and tired walks); the output's own floor
+    estimate sank with them and a toe rising at the end of a stance read as a second touch-down. Within the
+    1-cm margin a foot above the input's is left alone, but a foot under the floor is lifted onto it."""
+    clean = _standing_sway()
+    contacts = features.foot_contacts(clean, FPS)
+    sunk = clean.copy()
+    knee, ankle = footfix.two_bone_ik(clean[:, 5], clean[:, 6], clean[:, 7], clean[:, 7] + [0.0, -0.015, 0.0])
+    sunk[:, 6], sunk[:, 7], sunk[:, 8] = knee, ankle, clean[:, 8] + (ankle - clean[:, 7])
+    fixed = footfix.fix_foot_contacts(sunk, contacts, FPS, reference=clean)
+    np.testing.assert_allclose(fixed[:, [7, 8], 1], clean[:, [7, 8], 1], atol=1e-9)  # on the floor exactly
+    np.testing.assert_allclose(fixed[:, :5], sunk[:, :5], atol=1e-12)  # the left foot was on it already
+    np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(sunk), atol=1e-9)
+    assert features.estimate_floor(fixed) == pytest.approx(features.estimate_floor(clean), abs=1e-9)
+    under = footfix.fix_foot_contacts(sunk, contacts, FPS, reference=clean, above_floor=False)
+    np.testing.assert_allclose(under[:, [7, 8], 1] - clean[:, [7, 8], 1], -footfix.LIFT_MARGIN_M, atol=1e-9)
+    assert features.estimate_floor(under) == pytest.approx(features.estimate_floor(clean) - 0.01, abs=1e-6)
+
+
 def _knee_angles(positions: np.ndarray) -> np.ndarray:
     """(T, 2) hip-knee-ankle angle (degrees) of the left and right leg."""
     out = []
