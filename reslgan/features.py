@@ -255,6 +255,12 @@ def estimate_floor(positions: np.ndarray, joints: tuple[int, ...] = TOES,
     return float(np.percentile(p[:, list(joints), 1], percentile))
 
 
+def clip_rest_heights(positions: np.ndarray) -> tuple[float, float]:
+    """``(ankle, toe)`` rest heights of a clip (``estimate_floor`` of each joint type): the floor that
+    ``foot_contacts`` measures contacts from, and the one the foot fix keeps planted feet on."""
+    return estimate_floor(positions, ANKLES), estimate_floor(positions, TOES)
+
+
 def _horizontal_speed_central(p: np.ndarray, fps: float) -> np.ndarray:
     """(T, K) horizontal speed of (T, K, 3) points, central differences (one-sided at the ends)."""
     if len(p) < 2:
@@ -283,9 +289,8 @@ def foot_contacts(positions: np.ndarray, fps: float, height_m: float = CONTACT_H
     p = _check_positions(positions)
     fps = _check_fps(fps)
     joints = [ANKLES[0], TOES[0], ANKLES[1], TOES[1]]
-    if rest_heights is None:
-        rest_heights = (estimate_floor(p, ANKLES), estimate_floor(p, TOES))
-    rest = np.array([rest_heights[0], rest_heights[1], rest_heights[0], rest_heights[1]])
+    ankle_rest, toe_rest = clip_rest_heights(p) if rest_heights is None else rest_heights
+    rest = np.array([ankle_rest, toe_rest, ankle_rest, toe_rest])
     feet = p[:, joints]
     low = feet[..., 1] - rest < height_m
     slow = _horizontal_speed_central(feet, fps) < speed_mps
@@ -300,7 +305,7 @@ def contacts_kept(reference: np.ndarray, output: np.ndarray, fps: float) -> floa
     ref_p, out_p = _check_positions(reference), _check_positions(output)
     if ref_p.shape != out_p.shape:
         raise ValueError(f"the clips must have the same shape, got {ref_p.shape} and {out_p.shape}")
-    rest = (estimate_floor(ref_p, ANKLES), estimate_floor(ref_p, TOES))
+    rest = clip_rest_heights(ref_p)
     ref, out = (planted_feet(foot_contacts(p, fps, rest_heights=rest)) for p in (ref_p, out_p))
     return float((ref & out).sum() / ref.sum()) if ref.any() else float("nan")
 

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from reslgan.features import ANKLES, TOES, estimate_floor
+from reslgan.features import clip_rest_heights
 from reslgan.skeleton import CANONICAL, CONTACT_JOINTS
 
 _EPS = 1e-9
@@ -212,7 +212,7 @@ def fix_foot_contacts(
     (docs/results.md, stop 24); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that
     (stop 27); without ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a
     leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). With ``reference`` and
-    ``above_floor`` a held joint never stands below the reference's floor (``features.estimate_floor`` of its joint
+    ``above_floor`` a held joint never stands below the reference's floor (``features.clip_rest_heights`` of its joint
     type) unless the reference's joint does (stop 29). Bone lengths
     of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
     0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
@@ -229,9 +229,7 @@ def fix_foot_contacts(
         if reference.shape != positions.shape:
             raise ValueError(f"reference must be {positions.shape} like positions, got {reference.shape}")
     blend = max(1, int(round(blend_s * fps)))
-    floors = (None, None)
-    if reference is not None and above_floor:
-        floors = (estimate_floor(reference, ANKLES), estimate_floor(reference, TOES))
+    floors = clip_rest_heights(reference) if reference is not None and above_floor else (None, None)
     out = positions.copy()
     for hip_j, knee_j, ankle_j, toe_j, c_ankle, c_toe in _LEGS:
         hip, knee, ankle, toe = (positions[:, j] for j in (hip_j, knee_j, ankle_j, toe_j))
