@@ -6,13 +6,12 @@ where the output had it on average over the segment, blending in and out over a 
 never jumps (given the input as ``reference``, the pin moves as the input's foot did within the segment,
 so a planted foot keeps its natural roll and a clean input passes through unchanged; without it the pin
 is frozen). With the reference, a planted foot more than 1 cm above or below the input's is
-also moved to within 1 cm of the input's height, so it touches the floor where the input's does, and on no
-frame of the contact does it stand more than 2 cm off that (so it leaves the floor when the input's does), or under
-the input's floor. The leg
-then follows by analytic two-bone IK (hip fixed, knee in the plane the output's knee chose), so the thigh
-and shin keep their lengths exactly and the toe is carried with the ankle and turned towards its own pin. A
-target that would straighten the leg into its last few centimetres of reach is reached only softly
-(``soft_reach``), so the knee keeps a bend rather than snapping straight.
+also moved to within 1 cm of the input's height, so it touches the floor where the input's does; on no
+frame of the contact does it stand more than 2 cm off that (so it leaves the floor when the input's does),
+or under the input's floor. The leg then follows by analytic two-bone IK (hip fixed, knee in the plane the
+output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried with the
+ankle and turned towards its own pin. A target that would straighten the leg into its last few centimetres
+of reach is reached only softly (``soft_reach``), so the knee keeps a bend rather than snapping straight.
 Only the legs move; everything else is the output unchanged.
 """
 
