@@ -8,9 +8,10 @@ so a planted foot keeps its natural roll and a clean input passes through unchan
 is frozen). With the reference, a planted foot more than 1 cm above or below the input's is
 also moved to within 1 cm of the input's height, so it touches the floor where the input's does; on no
 frame of the contact does it stand more than 2 cm off that (so it leaves the floor when the input's does),
-or under the input's floor. The leg then follows by analytic two-bone IK (hip fixed, knee in the plane the
-output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried with the
-ankle and turned towards its own pin. A target that would straighten the leg into its last few centimetres
+or under the input's floor. Where no contact holds it, a swing foot near the floor is raised to the input's
+height where it swung lower (``swing_lifts``). The leg then follows by analytic two-bone IK (hip fixed, knee
+in the plane the output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried
+with the ankle and turned towards its own pin. A target that would straighten the leg into its last few centimetres
 of reach is reached only softly (``soft_reach``), so the knee keeps a bend rather than snapping straight.
 Only the legs move; everything else is the output unchanged.
 """
@@ -22,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from reslgan.features import clip_rest_heights
+from reslgan.filters import gaussian_taps, scipy_radius, smooth
 from reslgan.skeleton import CANONICAL, CONTACT_JOINTS
 
 _EPS = 1e-9
@@ -40,6 +42,11 @@ LIFT_MARGIN_M = 0.01
 #: On every frame a contact holds, a planted output joint stands within this much (m) of its segment's height
 #: (``height_offsets``).
 HEIGHT_BAND_M = 0.02
+#: Swing clearance (``swing_lifts``): where no contact holds it fully, an output ankle or toe this low (m) above the
+#: input's floor is lifted fully to the input's same joint, one above the second value not at all.
+CLEARANCE_NEAR_M = (0.05, 0.08)
+#: The Gaussian (frames) that smooths each swing lift, over its running maximum so the smoothed lift is no smaller.
+CLEARANCE_SIGMA = 2.0
 #: The last stretch (m) of a leg's reach that the fix eases into rather than reaching (``soft_reach``).
 SOFT_REACH_M = 0.04
 
@@ -133,6 +140,37 @@ def height_offsets(
     return offsets
 
 
+def swing_lifts(
+    height: np.ndarray,
+    reference: np.ndarray,
+    weights: np.ndarray,
+    floor: float,
+    margin_m: float = 0.0,
+    near_m: tuple[float, float] = CLEARANCE_NEAR_M,
+    sigma: float = CLEARANCE_SIGMA,
+) -> np.ndarray:
+    """How far (m, per frame) to raise one output joint, of heights ``height`` (T,), where no contact holds it
+    fully (``weights`` < 1): up to the input joint's height ``reference`` (T,) less ``margin_m``, where the output's
+    is near the input's ``floor`` (all of it below ``near_m[0]`` above it, none above ``near_m[1]``).
+
+    Why: outside the input's contacts G swung feet lower than the input's, most in the 0.2 s beside a touch-down
+    (old shuffles; on runs 2-4 cm lower): a foot low and fast where the input's is lifted reads as sliding on the
+    floor, and no pin can hold it, since the input's foot is not planted there (docs/results.md, stop 30). The lift
+    is smoothed (``sigma`` frames) over its running maximum (window 2 ceil(sigma) + 1), so it adds no kink the
+    jitter sees and falls short of what is asked by little (under 2 mm of a 5-cm lift). A foot high above the floor
+    is left as G swung it.
+    """
+    above = height - floor
+    gate = np.clip((near_m[1] - above) / (near_m[1] - near_m[0]), 0.0, 1.0)
+    need = np.clip(reference - margin_m - height, 0.0, None) * gate * (weights < 1.0)
+    if sigma <= 0 or not need.any():
+        return need
+    r = int(np.ceil(sigma))
+    padded = np.pad(need, r, mode="edge")
+    envelope = np.lib.stride_tricks.sliding_window_view(padded, 2 * r + 1).max(axis=1)
+    return smooth(envelope, gaussian_taps(sigma, scipy_radius(sigma)))
+
+
 def soft_reach(
     hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray, soft_m: float = SOFT_REACH_M
 ) -> np.ndarray:
@@ -197,6 +235,7 @@ def fix_foot_contacts(
     lift_margin_m: float = LIFT_MARGIN_M,
     soft_reach_m: float = SOFT_REACH_M,
     above_floor: bool = True,
+    swing_margin_m: float | None = 0.0,
 ) -> np.ndarray:
     """Output positions (T, 21, 3) with the feet pinned during the input's contact segments.
 
@@ -212,7 +251,9 @@ def fix_foot_contacts(
     (stop 27); without ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a
     leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). With ``reference`` and
     ``above_floor`` a held joint never stands below the reference's floor (``features.clip_rest_heights`` of its joint
-    type) unless the reference's joint does (stop 29). Bone lengths
+    type) unless the reference's joint does (stop 29). With ``reference`` and ``swing_margin_m`` (None: off), a
+    foot no contact holds fully is kept no lower than the input's less that margin where it is near the floor
+    (``swing_lifts``, stop 30). Bone lengths
     of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
     0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
     1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
@@ -228,7 +269,8 @@ def fix_foot_contacts(
         if reference.shape != positions.shape:
             raise ValueError(f"reference must be {positions.shape} like positions, got {reference.shape}")
     blend = max(1, int(round(blend_s * fps)))
-    floors = clip_rest_heights(reference) if reference is not None and above_floor else (None, None)
+    rest = None if reference is None else clip_rest_heights(reference)
+    floors = rest if rest is not None and above_floor else (None, None)
     out = positions.copy()
     for hip_j, knee_j, ankle_j, toe_j, c_ankle, c_toe in _LEGS:
         hip, knee, ankle, toe = (positions[:, j] for j in (hip_j, knee_j, ankle_j, toe_j))
@@ -263,5 +305,37 @@ def fix_foot_contacts(
         dnorm = np.linalg.norm(direction, axis=-1, keepdims=True)
         direction = np.where(dnorm > _EPS, direction / np.maximum(dnorm, _EPS), foot / np.maximum(length, _EPS))
         new_toe = np.where(moved[:, None], new_ankle + length * direction, toe)
+        if reference is not None and swing_margin_m is not None:  # a swing foot kept no lower than the input's
+            new_knee, new_ankle, new_toe = _lift_swing(
+                hip, new_knee, new_ankle, new_toe, ref_a, ref_t, (w_a, w_t), rest, swing_margin_m, soft_reach_m
+            )
         out[:, knee_j], out[:, ankle_j], out[:, toe_j] = new_knee, new_ankle, new_toe
     return out
+
+
+def _lift_swing(
+    hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, toe: np.ndarray, ref_ankle: np.ndarray,
+    ref_toe: np.ndarray, weights: tuple[np.ndarray, np.ndarray], rest: tuple[float, float],
+    margin_m: float, soft_m: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """One leg's (knee, ankle, toe) with the ankle and toe raised by their ``swing_lifts``: the ankle by IK (hip
+    fixed, soft reach), the toe carried with it and turned towards its own lift (foot length kept)."""
+    lift_a = swing_lifts(ankle[:, 1], ref_ankle[:, 1], weights[0], rest[0], margin_m)
+    lift_t = swing_lifts(toe[:, 1], ref_toe[:, 1], weights[1], rest[1], margin_m)
+    lifted = (lift_a > 0) | (lift_t > 0)
+    if not lifted.any():
+        return knee, ankle, toe
+    target = ankle.copy()
+    target[:, 1] += lift_a
+    new_knee, new_ankle = two_bone_ik(hip, knee, ankle, soft_reach(hip, knee, ankle, target, soft_m))
+    new_knee = np.where(lifted[:, None], new_knee, knee)
+    new_ankle = np.where(lifted[:, None], new_ankle, ankle)
+    foot = toe - ankle
+    length = np.linalg.norm(foot, axis=-1, keepdims=True)
+    wanted = toe.copy()
+    wanted[:, 1] += lift_t
+    direction = wanted - new_ankle
+    dnorm = np.linalg.norm(direction, axis=-1, keepdims=True)
+    direction = np.where(dnorm > _EPS, direction / np.maximum(dnorm, _EPS), foot / np.maximum(length, _EPS))
+    new_toe = np.where(lifted[:, None], new_ankle + length * direction, toe)
+    return new_knee, new_ankle, new_toe

@@ -311,6 +311,45 @@ def test_a_planted_foot_pressed_under_the_inputs_floor_is_lifted_onto_it() -> No
     assert features.estimate_floor(under) == pytest.approx(features.estimate_floor(clean) - 0.01, abs=1e-6)
 
 
+def _step_right_foot(clean: np.ndarray, peak_m: float, start: int = 90, frames: int = 24) -> np.ndarray:
+    """``clean`` with its right foot taking one 15-cm step forward over ``frames`` (0.4 s), lifted ``peak_m`` at
+    mid-swing."""
+    phase = np.clip((np.arange(len(clean)) - start) / frames, 0.0, 1.0)
+    move = np.stack([0 * phase, peak_m * np.sin(np.pi * phase) ** 2,
+                     0.15 * (phase - np.sin(2 * np.pi * phase) / (2 * np.pi))], axis=1)  # fmt: skip
+    out = clean.copy()
+    knee, ankle = footfix.two_bone_ik(clean[:, 5], clean[:, 6], clean[:, 7], clean[:, 7] + move)
+    out[:, 6], out[:, 7], out[:, 8] = knee, ankle, clean[:, 8] + (ankle - clean[:, 7])
+    return out
+
+
+def test_a_swing_foot_lower_than_the_inputs_is_lifted_to_it() -> None:
+    """G swung feet lower than the input's beside a touch-down (old shuffles; runs 2-4 cm lower): a toe low and fast
+    where the input's is lifted counts as sliding, and no pin holds it since the input's foot is not planted
+    there. Where no contact holds it fully, a swing ankle or toe near the floor is lifted to the input's height;
+    one swung higher than the input's is left as it is."""
+    step = _step_right_foot(_standing_sway(), 0.06)
+    contacts = features.foot_contacts(step, FPS)
+    assert contacts[99:106, 2:].max() == 0  # the input's right foot is off the floor mid-swing
+    low, high = _step_right_foot(_standing_sway(), 0.01), _step_right_foot(_standing_sway(), 0.12)
+    fixed = footfix.fix_foot_contacts(low, contacts, FPS, reference=step)
+    kept = footfix.fix_foot_contacts(low, contacts, FPS, reference=step, swing_margin_m=None)
+    free = footfix.segment_weights(contacts[:, 3], int(round(0.2 * FPS))).weights < 1
+    assert free.sum() >= 8
+    # where no contact holds the toe, it stands no lower than the input's (within 2 mm of a 5-cm lift)
+    assert (fixed[free, 8, 1] - step[free, 8, 1]).min() > -2e-3
+    assert (step[free, 8, 1] - kept[free, 8, 1]).max() > 0.02  # without the rule: 2 cm lower
+    floor = features.clip_rest_heights(step)[1]
+    skating = [features.skating(p, FPS, floor=floor)[0] for p in (step, kept, fixed)]
+    assert skating[1] > 0.04 and skating[2] == pytest.approx(skating[0], abs=1e-9)  # slid on the floor: the input's
+    np.testing.assert_allclose(features.bone_lengths(fixed), features.bone_lengths(low), atol=1e-9)
+    np.testing.assert_array_equal(fixed[:, :6], kept[:, :6])  # the left leg and the body are not touched
+    # a swing higher than the input's is G's own
+    with_rule = footfix.fix_foot_contacts(high, contacts, FPS, reference=step)
+    without = footfix.fix_foot_contacts(high, contacts, FPS, reference=step, swing_margin_m=None)
+    np.testing.assert_allclose(with_rule[free], without[free], atol=1e-12)
+
+
 def _knee_angles(positions: np.ndarray) -> np.ndarray:
     """(T, 2) hip-knee-ankle angle (degrees) of the left and right leg."""
     out = []
