@@ -319,8 +319,10 @@ def _lift_swing(
     margin_m: float, soft_m: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """One leg's (knee, ankle, toe) with the ankle and toe raised by their ``swing_lifts``: the ankle by IK (hip
-    fixed, soft reach), the toe carried with it and turned towards its own lift (foot length kept)."""
-    lift_a = swing_lifts(ankle[:, 1], ref_ankle[:, 1], weights[0], rest[0], margin_m)
+    fixed, soft reach), the toe carried with it and turned towards its own lift (foot length kept). The ankle is
+    free only where neither pin holds its foot: raised while the toe is held (heel up), it pitched the foot about
+    the toe and lifted the toe off its contact (train runs, seed 0: contacts kept 0.978 -> 0.971; with this 0.977)."""
+    lift_a = swing_lifts(ankle[:, 1], ref_ankle[:, 1], np.maximum(*weights), rest[0], margin_m)
     lift_t = swing_lifts(toe[:, 1], ref_toe[:, 1], weights[1], rest[1], margin_m)
     lifted = (lift_a > 0) | (lift_t > 0)
     if not lifted.any():
