@@ -11,9 +11,9 @@ frame of the contact does it stand more than 2 cm off that (so it leaves the flo
 or under the input's floor. Where no contact holds it, a swing foot near the floor is raised to the input's
 height where it swung lower (``swing_lifts``). The leg then follows by analytic two-bone IK (hip fixed, knee
 in the plane the output's knee chose), so the thigh and shin keep their lengths exactly and the toe is carried
-with the ankle and turned towards its own pin. A target that would straighten the leg into its last few centimetres
-of reach is reached only softly (``soft_reach``), so the knee keeps a bend rather than snapping straight.
-Only the legs move; everything else is the output unchanged.
+with the ankle and turned towards its own pin. A target that would straighten the leg into its last few
+centimetres of reach is reached only softly (``soft_reach``), so the knee keeps a bend rather than snapping
+straight. Only the legs move; everything else is the output unchanged.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ HEIGHT_BAND_M = 0.02
 #: Swing clearance (``swing_lifts``): where no contact holds it fully, an output ankle or toe this low (m) above the
 #: input's floor is lifted fully to the input's same joint, one above the second value not at all.
 CLEARANCE_NEAR_M = (0.05, 0.08)
-#: The Gaussian (frames) that smooths each swing lift, over its running maximum so the smoothed lift is no smaller.
+#: The Gaussian (frames) that smooths each swing lift, taken over its running maximum so it falls short by little.
 CLEARANCE_SIGMA = 2.0
 #: The last stretch (m) of a leg's reach that the fix eases into rather than reaching (``soft_reach``).
 SOFT_REACH_M = 0.04
@@ -299,12 +299,7 @@ def fix_foot_contacts(
         wanted[:, [0, 2]] += w_t[:, None] * (pin_t - carried[:, [0, 2]])
         if reference is not None:
             wanted[:, 1] += w_t * (toe[:, 1] - drop_t - carried[:, 1])
-        foot = toe - ankle
-        length = np.linalg.norm(foot, axis=-1, keepdims=True)
-        direction = wanted - new_ankle
-        dnorm = np.linalg.norm(direction, axis=-1, keepdims=True)
-        direction = np.where(dnorm > _EPS, direction / np.maximum(dnorm, _EPS), foot / np.maximum(length, _EPS))
-        new_toe = np.where(moved[:, None], new_ankle + length * direction, toe)
+        new_toe = np.where(moved[:, None], _turn_toe(ankle, toe, new_ankle, wanted), toe)
         if reference is not None and swing_margin_m is not None:  # a swing foot kept no lower than the input's
             new_knee, new_ankle, new_toe = _lift_swing(
                 hip, new_knee, new_ankle, new_toe, ref_a, ref_t, (w_a, w_t), rest, swing_margin_m, soft_reach_m
@@ -332,12 +327,18 @@ def _lift_swing(
     new_knee, new_ankle = two_bone_ik(hip, knee, ankle, soft_reach(hip, knee, ankle, target, soft_m))
     new_knee = np.where(lifted[:, None], new_knee, knee)
     new_ankle = np.where(lifted[:, None], new_ankle, ankle)
-    foot = toe - ankle
-    length = np.linalg.norm(foot, axis=-1, keepdims=True)
     wanted = toe.copy()
     wanted[:, 1] += lift_t
+    new_toe = np.where(lifted[:, None], _turn_toe(ankle, toe, new_ankle, wanted), toe)
+    return new_knee, new_ankle, new_toe
+
+
+def _turn_toe(ankle: np.ndarray, toe: np.ndarray, new_ankle: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """The toe (T, 3) one foot length from ``new_ankle``, pointing at ``wanted`` (the foot's own direction where
+    ``wanted`` is the new ankle itself): the foot keeps its length whatever the ankle did."""
+    foot = toe - ankle
+    length = np.linalg.norm(foot, axis=-1, keepdims=True)
     direction = wanted - new_ankle
     dnorm = np.linalg.norm(direction, axis=-1, keepdims=True)
     direction = np.where(dnorm > _EPS, direction / np.maximum(dnorm, _EPS), foot / np.maximum(length, _EPS))
-    new_toe = np.where(lifted[:, None], new_ankle + length * direction, toe)
-    return new_knee, new_ankle, new_toe
+    return new_ankle + length * direction
