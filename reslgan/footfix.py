@@ -250,13 +250,12 @@ def fix_foot_contacts(
     (docs/results.md, stop 24); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that
     (stop 27); without ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a
     leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). With ``reference`` and
-    ``above_floor`` a held joint never stands below the reference's floor (``features.clip_rest_heights`` of its joint
-    type) unless the reference's joint does (stop 29). With ``reference`` and ``swing_margin_m`` (None: off), a
-    foot no contact holds fully is kept no lower than the input's less that margin where it is near the floor
-    (``swing_lifts``, stop 30). Bone lengths
-    of every bone are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than
-    0.1 s added a third less joint acceleration at the same skating (val walks, default model: jitter
-    1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
+    ``above_floor`` a held joint never stands below the reference's floor (``features.clip_rest_heights`` of its
+    joint type) unless the reference's joint does (stop 29). With ``reference`` and ``swing_margin_m`` (None: off),
+    a foot no contact holds fully is kept no lower than the input's less that margin where it is near the floor
+    (``swing_lifts``, stop 30). Bone lengths of every bone are unchanged, frame by frame. blend_s: the ramp in and
+    out of a pin; 0.2 s rather than 0.1 s added a third less joint acceleration at the same skating (val walks,
+    default model: jitter 1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
     """
     positions = np.asarray(positions, dtype=np.float64)
     contacts = np.asarray(contacts)
