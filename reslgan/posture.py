@@ -28,10 +28,16 @@ POSTURE_PRIORS = ("none", "speed", "plain")
 
 
 def root_descriptors(windows: np.ndarray) -> np.ndarray:
-    """Per window (N, 3) of unnormalised features (N, W, 66): mean forward speed (m/s), mean |sideways| speed
-    (m/s), mean |turning rate| (rad/s): how the root moves, what a speed pairing matches."""
+    """Per window (N, 3) of unnormalised features (N, W, 66): mean forward speed (m/s), mean sideways speed (m/s,
+    + to the left) and mean turning rate (rad/s, + to the left): how the root moves, what a speed pairing matches.
+
+    Why signed: a walker leans into a curve and looks along it, so a left turn's pose differs from a right turn's
+    at the same speed. Matched on the turning rate's size alone, a turn's own lean averaged out against turns the
+    other way: ``--posture drop`` took it off as the performer's posture (a right turn then leaned left), and D
+    accepted G's left turns for right ones.
+    """
     root = np.asarray(windows[..., ROOT], dtype=np.float64)
-    return np.stack([root[..., 1].mean(1), np.abs(root[..., 2]).mean(1), np.abs(root[..., 0]).mean(1)], axis=1)
+    return np.stack([root[..., 1].mean(1), root[..., 2].mean(1), root[..., 0].mean(1)], axis=1)
 
 
 def nearest_in_pool(queries: np.ndarray, pool: np.ndarray, k: int) -> np.ndarray:

@@ -164,3 +164,64 @@ def test_bone_length_error_raw_and_after_export() -> None:
     assert mean == pytest.approx(0.1 * forearm / 20, rel=1e-9)
     exported = motion_positions(positions_to_motion(stretched, FPS))
     assert metrics.bone_length_error(exported)[0] <= 1e-6
+
+
+# ------------------------------------------------------------------ turns: lean into the curve, heading, actions
+
+
+def _leaning(turn: float, lean_deg: float, yaw_deg: float = 0.0, n: int = 240) -> np.ndarray:
+    """``walking`` on an arc turning ``turn`` rad/s, its body above the hips tilted ``lean_deg`` to its left and the
+    whole body turned ``yaw_deg`` (to the left) about the hips."""
+    from reslgan.features import rotate_y
+
+    pos = walking(n, turn=turn, swing=0.0)
+    heading = turn * np.arange(n) / FPS
+    hips = pos[:, :1]
+    local = rotate_y(pos - hips, -heading[:, None])  # facing +Z: x is the character's left
+    above = local[:, 9:]
+    tilt = np.radians(lean_deg)
+    above[..., 0], above[..., 1] = (above[..., 0] * np.cos(tilt) + above[..., 1] * np.sin(tilt),
+                                    above[..., 1] * np.cos(tilt) - above[..., 0] * np.sin(tilt))  # fmt: skip
+    local[:, 9:] = above
+    local = rotate_y(local, np.full((n, 1), np.radians(yaw_deg)))
+    return rotate_y(local, heading[:, None]) + hips
+
+
+def test_lean_into_the_curve_and_heading_against_the_inputs() -> None:
+    from reslgan.evaluate import turns
+
+    left = _leaning(0.8, 3.0)  # a left turn (46 deg/s) leaning 3 degrees into it
+    np.testing.assert_allclose(turns.lateral_lean_deg(left, FPS), 3.0, atol=1e-3)  # the facing smoothing's edges
+    np.testing.assert_allclose(turns.turning_rate_deg_s(left, FPS)[80:-80], np.degrees(0.8), atol=0.01)  # off the edges
+    same = turns.turn_figures(left, left, FPS)
+    assert same["lean_in_deg"] == pytest.approx(3.0, abs=1e-3)
+    assert same["lean_out_deg"] == pytest.approx(3.0, abs=1e-3)
+    assert same["heading_err_deg"] == pytest.approx(0.0, abs=1e-9)
+    # the same turn leaning out of the curve, and one whose body faces 10 degrees further left than its path
+    out = turns.turn_figures(left, _leaning(0.8, -3.0), FPS)
+    assert out["lean_in_deg"] == pytest.approx(3.0, abs=1e-3) and out["lean_out_deg"] == pytest.approx(-3.0, abs=1e-3)
+    turned = turns.turn_figures(left, _leaning(0.8, 3.0, yaw_deg=10.0), FPS)
+    assert turned["heading_err_deg"] == pytest.approx(10.0, abs=1e-3)
+    # a right turn leaning right leans into its curve too; a straight walk has no curve to lean into
+    right = _leaning(-0.8, -3.0)
+    assert turns.turn_figures(right, right, FPS)["lean_in_deg"] == pytest.approx(3.0, abs=1e-3)
+    straight = turns.turn_figures(_leaning(0.0, 3.0), _leaning(0.0, 3.0), FPS)
+    assert np.isnan(straight["lean_in_deg"]) and np.isnan(straight["lean_out_deg"])
+    tr = turns.trace(left, _leaning(0.8, 3.0, yaw_deg=10.0), FPS)
+    assert np.all(tr.turning == 1.0)
+    np.testing.assert_allclose(tr.heading_out - tr.heading_in, 10.0, atol=1e-3)
+    with pytest.raises(ValueError, match="same shape"):
+        turns.trace(left, left[:-1], FPS)
+
+
+def test_windows_are_labelled_by_what_their_root_does() -> None:
+    from reslgan.evaluate.actions import window_actions, window_turns_deg
+
+    w = np.zeros((6, 61, 66))
+    for k, deg in enumerate((45.0, -45.0, 5.0, 20.0, 45.0, -90.0)):
+        w[k, :, 63] = np.radians(deg)  # rad/s over 60 moving frames at 60 fps: ``deg`` degrees in the window
+    np.testing.assert_allclose(window_turns_deg(w, FPS), [45.0, -45.0, 5.0, 20.0, 45.0, -90.0])
+    labels = window_actions(["turn", "turn", "turn", "turn", "walk", "run"], w, FPS)
+    assert labels.tolist() == ["turn-left", "turn-right", "walk", "", "turn-left", "run"]
+    with pytest.raises(ValueError, match="2 clip actions for 6 windows"):
+        window_actions(["turn", "walk"], w, FPS)

@@ -233,3 +233,28 @@ def test_performer_posture_drops_a_posture_and_keeps_another_motion() -> None:
         performer_posture(clip, ref, "neutral")
     with pytest.raises(ValueError, match=r"needs windows \(N >= 1, W, 66\)"):
         NeutralReference.of_windows(np.zeros((0, 20, 66)))
+
+
+def _turning(n: int, rate: float, lean: float, w: int = 20) -> np.ndarray:
+    """Windows at 1.2 m/s turning at ``rate`` rad/s (+: left) whose upper body sits ``lean`` m to the left (x)."""
+    x = _windows(n, 1.2, 0.0, w)
+    x[..., 63] = rate
+    x[..., 3 * 9 : N_POSE : 3] = lean  # the trunk, head and arms (joints 9-20): local x, the character's left
+    return x
+
+
+def test_a_turns_lean_into_its_curve_is_not_taken_for_the_performers_posture() -> None:
+    """Neutral walkers lean into a curve: 3 cm left on left turns, 3 cm right on right turns. A left turn that leans
+    3 cm left stands as neutral turns to the left do: its own posture is zero, and ``--posture drop`` leaves its lean.
+    Matched on the size of the turning rate alone, half its neighbours would be right turns: it would read 1.5 cm of
+    the lean as the performer's own and take it off (a right turn then leaned left)."""
+    ref = NeutralReference.of_windows(np.concatenate([_turning(16, -0.8, -0.03), _turning(16, 0.8, 0.03),
+                                                      _turning(16, 0.0, 0.0)]))  # fmt: skip
+    left = _turning(1, 0.8, 0.03, w=50)[0]
+    np.testing.assert_allclose(clip_posture(left, ref), 0.0, atol=1e-12)
+    np.testing.assert_allclose(clip_posture(_turning(1, -0.8, -0.03, w=50)[0], ref), 0.0, atol=1e-12)
+    desc = root_descriptors(np.stack([left[:20], _turning(1, -0.8, -0.03)[0]]))
+    np.testing.assert_allclose(desc[:, 2], [0.8, -0.8])  # the turning rate keeps its sign
+    # a left turn leaning 2 cm further left than neutral left turns: those 2 cm are the performer's
+    own = clip_posture(_turning(1, 0.8, 0.05, w=50)[0], ref)
+    np.testing.assert_allclose(own.reshape(21, 3)[9:, 0], 0.02, atol=1e-12)

@@ -32,12 +32,18 @@ def _rows(**reslgan) -> dict:
 
 def test_goals_table_is_the_issue_list() -> None:
     assert [g.key for g in GOALS] == ["style", "style_pose", "action", "fmd", "path", "skating", "jitter", "bones",
-                                     "contacts"]
+                                     "contacts", "action_walk", "action_turn_left", "action_turn_right", "action_run",
+                                     "lean", "lean_off", "heading"]  # fmt: skip
     by = {g.key: g for g in GOALS}
     assert by["style"].threshold == 0.90 and by["style"].comparison == ">=" and by["style"].unit == "%"
     assert by["skating"].reference == {"columns": ["skating_real", "skating_input"], "combine": "max"}
     assert by["path"].threshold == 0.05 and by["bones"].threshold == 1e-6
     assert by["contacts"].threshold == 0.95 and by["contacts"].comparison == ">="
+    assert [by[f"action_{a}"].column for a in ("walk", "turn_left", "turn_right", "run")] == [
+        "CRA_walk", "CRA_turn_left", "CRA_turn_right", "CRA_run"]
+    assert all(by[f"action_{a}"].threshold == 0.90 for a in ("walk", "turn_left", "turn_right", "run"))
+    assert (by["lean"].column, by["lean"].threshold, by["lean"].comparison) == ("lean_kept", 0.6, ">=")
+    assert (by["lean_off"].threshold, by["heading"].threshold, by["heading"].comparison) == (1.0, 8.0, "<=")
 
 
 def test_goals_judge_thresholds_and_references() -> None:

@@ -702,3 +702,37 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
     last = len(looped) - 16  # offline adds one window flush with the end (the clip does not end on a hop)
     gap = np.stack([f.positions for f in out[:last]]) - offline.final[:last]
     assert np.abs(gap).max() < 1e-4
+
+
+def _bandai2(kind: str, number: int) -> str:
+    return f"styled/bandai2/dataset-2_{kind}_normal_{number:03d}.bvh"
+
+
+@pytest.mark.shared
+def test_posture_drop_keeps_a_real_turns_lean_into_its_curve(shared_mocap: Path) -> None:
+    """Real walkers lean into a curve (Bandai-2 neutral turns: 2-3 degrees on the turning frames). ``--posture drop``
+    compares a turn with neutral motion turning the same way at the same rate, so that lean is not taken for the
+    performer's own posture: through a stand-in network that returns its input, a real left and a real right turn
+    (not among the reference's clips) keep their lean into the curve within 1 degree and their heading within 2."""
+    from reslgan.evaluate import turns
+    from reslgan.posture import NeutralReference
+    from reslgan.windows import window_starts
+
+    def load(relpath: str) -> np.ndarray:
+        return stylize.read_input(shared_mocap / relpath, FPS)[0].positions
+
+    wins = []
+    for kind in ("walk", "walk-turn-left", "walk-turn-right"):
+        for number in (1, 2, 4, 7):
+            f = features.encode(load(_bandai2(kind, number)), FPS)
+            wins += [f[a : a + 120] for a in window_starts(len(f), 120, 60)]
+    model = _SameModel(np.zeros((120, 66)), np.zeros(63))
+    model.reference = NeutralReference.of_windows(np.stack(wins))
+    for kind in ("walk-turn-left", "walk-turn-right"):
+        positions = load(_bandai2(kind, 8))
+        clip = stylize.stylize_clip(model, positions, FPS, "same")
+        assert clip.dropped_posture is not None
+        got = turns.turn_figures(positions, clip.final, FPS)
+        assert got["lean_in_deg"] > 1.5, kind
+        assert abs(got["lean_out_deg"] - got["lean_in_deg"]) <= 1.0, (kind, got)
+        assert got["heading_err_deg"] <= 2.0, (kind, got)

@@ -18,15 +18,27 @@ import pyarrow.parquet as pq
 from scipy import stats
 
 from reslgan.atomic import atomic_output
-from reslgan.evaluate.measure import ROW_COLUMNS, TEXT_COLUMNS
+from reslgan.evaluate.actions import ACTION_CLASSES
+from reslgan.evaluate.measure import ACTION_COUNT_COLUMNS, ROW_COLUMNS, TEXT_COLUMNS, action_column
 
-_NOT_MEANS = (*TEXT_COLUMNS, "frames", "style_correct", "style_pose_correct", "action_correct")
+_NOT_MEANS = (*TEXT_COLUMNS, *ACTION_COUNT_COLUMNS, "frames", "style_correct", "style_pose_correct", "action_correct")
 MEAN_COLUMNS = tuple(c for c in ROW_COLUMNS if c not in _NOT_MEANS)
-SUMMARY_COLUMNS = ("method", "style", "group", "n", "SRA", "SRA_pose", "CRA", "FMD", *MEAN_COLUMNS)
+
+
+def cra_column(action: str) -> str:
+    """The summary column of the CRA of one action class (``CRA_walk``, ``CRA_turn_left`` ...)."""
+    return f"CRA_{action.replace('-', '_')}"
+
+
+#: CRA per action class: the share of all the rows' windows of that action the action judge reads as it.
+CRA_COLUMNS = tuple(cra_column(a) for a in ACTION_CLASSES)
+SUMMARY_COLUMNS = ("method", "style", "group", "n", "SRA", "SRA_pose", "CRA", *CRA_COLUMNS, "FMD", "lean_kept",
+                   *MEAN_COLUMNS)  # fmt: skip
 GROUPS = ("walk+turn", "run", "all")
 #: The numbers the headline table shows per method and group.
 HEADLINE = ("SRA", "SRA_pose", "CRA", "FMD", "traj_end_err_m", "skating_ratio", "skating_input", "jitter",
-            "jitter_input", "jitter_ratio", "contacts_kept")  # fmt: skip
+            "jitter_input", "jitter_ratio", "contacts_kept", *CRA_COLUMNS, "lean_kept", "lean_off_deg",
+            "heading_err_deg")  # fmt: skip
 
 
 def finite(values: Sequence[float]) -> np.ndarray:
@@ -93,8 +105,30 @@ def summary_row(method: str, style: str, group: str, rows: Sequence[Mapping], fm
     row = {"method": method, "style": style, "group": group, "n": len(rows), "FMD": fmd,
            "SRA": mean([r["style_correct"] for r in rows]), "SRA_pose": mean([r["style_pose_correct"] for r in rows]),
            "CRA": mean([r["action_correct"] for r in rows])}  # fmt: skip
+    row.update(cra_by_action(rows))
     row.update({c: mean([r[c] for r in rows]) for c in MEAN_COLUMNS})
+    row["lean_kept"] = lean_kept(rows)
     return row
+
+
+def cra_by_action(rows: Sequence[Mapping]) -> dict[str, float]:
+    """Per action class, the share of the rows' windows of that action read as it (NaN: no such window)."""
+    out = {}
+    for a in ACTION_CLASSES:
+        n = float(np.nansum([r.get(action_column(a, "n"), math.nan) for r in rows]))
+        ok = float(np.nansum([r.get(action_column(a, "ok"), math.nan) for r in rows]))
+        out[cra_column(a)] = ok / n if n > 0 else math.nan
+    return out
+
+
+def lean_kept(rows: Sequence[Mapping]) -> float:
+    """The outputs' mean lean into the curve as a share of their inputs' (over the rows whose input turns)."""
+    pairs = [(r["lean_in_deg"], r["lean_out_deg"]) for r in rows
+             if np.isfinite(r.get("lean_in_deg", math.nan)) and np.isfinite(r.get("lean_out_deg", math.nan))]
+    if not pairs:
+        return math.nan
+    lean_in, lean_out = np.mean(pairs, axis=0)
+    return float(lean_out / lean_in) if abs(lean_in) > 1e-9 else math.nan
 
 
 def headline_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> list[dict]:

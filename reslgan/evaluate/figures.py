@@ -14,6 +14,7 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
+from reslgan.evaluate.turns import TurnTrace
 from reslgan.footfix import contact_segments
 from reslgan.plots import read_log, running_mean, save_figure
 from reslgan.skeleton import CANONICAL
@@ -107,6 +108,34 @@ def feet_time_domain(
     axes[-1].set_xlabel("time (s); grey: the input's toe contacts", fontsize=8)
     axes[0].legend(fontsize=7, ncol=min(6, len(series)), loc="lower left", bbox_to_anchor=(0.0, 1.02))
     fig.suptitle(title or "hips and feet over time", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def turn_trace(path: Path, fps: float, traces: Mapping[str, TurnTrace], title: str = "") -> Path:
+    """A turn's trunk lean and body heading over time, the input (dashed) against each output (``traces``: a name,
+    e.g. the target style, to ``turns.trace`` of the input and that output), the input's curve shaded.
+
+    What keeping a turn looks like: the output's heading on the input's, its lean on the same side of zero."""
+    first = next(iter(traces.values()))
+    fig = Figure(figsize=(11, 4.6))
+    axes = fig.subplots(2, 1, sharex=True)
+    t = np.arange(len(first.lean_in)) / fps
+    for ax in axes:
+        for a, b in contact_segments(first.turning != 0):
+            ax.axvspan(a / fps, (b - 1) / fps, color="#e8e8e8", lw=0)
+        ax.axhline(0.0, color="#999999", lw=0.6)
+        ax.tick_params(labelsize=7)
+    axes[0].plot(t, first.lean_in, color="#000000", lw=2.0, ls="--", label="input")
+    axes[1].plot(t, first.heading_in, color="#000000", lw=2.0, ls="--", label="input")
+    for k, (name, tr) in enumerate(traces.items()):
+        axes[0].plot(t, tr.lean_out, color=f"C{k % 10}", lw=1.1, label=name)
+        axes[1].plot(t, tr.heading_out, color=f"C{k % 10}", lw=1.1, label=name)
+    axes[0].set_ylabel("trunk lean to the left (deg)", fontsize=8)
+    axes[1].set_ylabel("body heading (deg)", fontsize=8)
+    axes[1].set_xlabel("time (s); shaded: the input turns", fontsize=8)
+    axes[0].legend(fontsize=7, ncol=min(8, len(traces) + 1), loc="lower left", bbox_to_anchor=(0.0, 1.02))
+    fig.suptitle(title or "lean and heading on a turn", fontsize=10)
     fig.tight_layout()
     return save_figure(fig, path)
 

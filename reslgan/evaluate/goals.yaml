@@ -10,6 +10,8 @@
 #   reference   {columns: [a, b], combine: max|min} (the same row's columns) or {method: M, column: c} (method M's
 #               row of the same group), times an optional factor
 #   goal        how the goal reads (the README and the tables quote it)
+# The per-action CRA, lean and heading goals ask that a turn stay the same turn (walk, turn left, turn right and
+# run each on its own, ``reslgan.evaluate.actions``; lean and heading: ``reslgan.evaluate.turns``).
 # The style goals are issue 12's (overall SRA >= 0.90, pose-only >= 0.85; per style the seed summary asks
 # SRA >= 0.80 and pose-only >= 0.70, see aggregate.PER_STYLE_GOALS).
 #   unit        how the value is shown: "%" (a share, shown x 100), "cm" (metres, shown x 100), "m", "x", ""
@@ -77,3 +79,52 @@ goals:
     threshold: 0.95
     goal: "≥ 95 %"
     unit: "%"
+  - key: action_walk
+    label: walks read as walks (CRA, walk windows)
+    column: CRA_walk
+    comparison: ">="
+    threshold: 0.90
+    goal: "≥ 90 %"
+    unit: "%"
+  - key: action_turn_left
+    label: left turns read as left turns (CRA, turn-left windows)
+    column: CRA_turn_left
+    comparison: ">="
+    threshold: 0.90
+    goal: "≥ 90 %"
+    unit: "%"
+  - key: action_turn_right
+    label: right turns read as right turns (CRA, turn-right windows)
+    column: CRA_turn_right
+    comparison: ">="
+    threshold: 0.90
+    goal: "≥ 90 %"
+    unit: "%"
+  - key: action_run
+    label: runs read as runs (CRA, run windows)
+    column: CRA_run
+    comparison: ">="
+    threshold: 0.90
+    goal: "≥ 90 %"
+    unit: "%"
+  - key: lean
+    label: lean into the curve kept (output's mean lean on turns / input's)
+    column: lean_kept
+    comparison: ">="
+    threshold: 0.6
+    goal: "≥ 0.6 ×"
+    unit: "x"
+  - key: lean_off
+    label: lean on turns off the input's (mean, degrees)
+    column: lean_off_deg
+    comparison: "<="
+    threshold: 1.0
+    goal: "≤ 1°"
+    unit: ""
+  - key: heading
+    label: body heading off the input's (mean, degrees)
+    column: heading_err_deg
+    comparison: "<="
+    threshold: 8.0
+    goal: "≤ 8°"
+    unit: ""

@@ -3,7 +3,11 @@
 Each judge is an ``Ensemble`` of classifiers trained with the seeds ``evaluate.judge_seeds`` (not the seed of
 the models being judged, so every training seed of the seed table is graded by the same judges), on the train
 split (early stop on the val split), tested on real test windows. ``style_pose`` sees no root velocities, so an
-output that only changed its speed cannot pass for a style (see ``reslgan.evaluate.classifiers``).
+output that only changed its speed cannot pass for a style (see ``reslgan.evaluate.classifiers``). The action
+judge sees no root velocities either, and reads each window's action as ``reslgan.evaluate.actions`` labels it
+(walk, turn left, turn right, run, ...): stylization keeps the input's root exactly, so a judge that read the
+turning rate would call every output's turn kept; what stylization can lose is the body's turn (its lean into the
+curve, where it faces), and that is what this judge has to read.
 
 The workflow trains them once per data set (rule ``judges``, ``train_judge_files``) and every evaluation loads
 them (``load_judges``); ``evaluate`` called without a judges folder trains its own into ``classifiers/``.
@@ -24,12 +28,13 @@ import numpy as np
 
 from reslgan import config
 from reslgan.atomic import write_text
+from reslgan.evaluate.actions import window_actions
 from reslgan.evaluate.classifiers import Ensemble, load_classifier, save_classifier, train_classifier
 from reslgan.models import torch_threads
 from reslgan.shards import SPLITS, load_stats, load_windows
 
 #: name -> (label column, input channels)
-JUDGES = {"style": ("style", "all"), "style_pose": ("style", "pose"), "action": ("action", "all")}
+JUDGES = {"style": ("style", "all"), "style_pose": ("style", "pose"), "action": ("action", "pose")}
 INDEX_FILE = "judges.json"
 
 
@@ -68,32 +73,30 @@ def train_judges(
 ) -> Judges:
     """Train every judge, one classifier per seed of ``ecfg['judge_seeds']`` (early stop on the val split), test
     each ensemble on the test split and save them all under ``out_dir``."""
-    train_w, train_cols = windows["train"]
-    val_w, val_cols = windows["val"]
-    test_w, test_cols = windows["test"]
-    if len(train_w) == 0:
+    if len(windows["train"][0]) == 0:
         raise ValueError("the train split has no windows; cannot train the style and action classifiers")
     seeds = judge_seeds(ecfg)
     out: dict[str, Ensemble] = {}
     accuracy: dict[str, dict] = {}
     for name, (label, channels) in JUDGES.items():
+        (train_w, train_y), (val_w, val_y), (test_w, test_y) = (
+            judge_labels(label, *windows[split], fps) for split in ("train", "val", "test"))
         t0 = time.perf_counter()
         members = []
         for k, seed in enumerate(seeds):
             clf = train_classifier(
-                train_w, train_cols[label], mean, std, label=label, channels=channels,
-                val_windows=val_w if len(val_w) else None, val_labels=val_cols[label] if len(val_w) else None,
+                train_w, train_y, mean, std, label=label, channels=channels,
+                val_windows=val_w if len(val_w) else None, val_labels=val_y if len(val_w) else None,
                 epochs=int(ecfg["classifier_epochs"]), steps_per_epoch=int(ecfg["classifier_steps_per_epoch"]),
                 batch_size=int(ecfg["classifier_batch_size"]), lr=float(ecfg["classifier_lr"]),
                 patience=int(ecfg["classifier_patience"]), width=int(ecfg["classifier_width"]), seed=seed,
             )  # fmt: skip
             clf.meta["fps"] = float(fps)  # the frame rate its windows were cut at (reslgan judge resamples to it)
-            clf.meta["test"] = {k_: v for k_, v in clf.accuracy(test_w, test_cols[label] if len(test_w) else []).items()
-                                if k_ != "per_class"}  # fmt: skip
+            clf.meta["test"] = {k_: v for k_, v in clf.accuracy(test_w, test_y).items() if k_ != "per_class"}
             save_classifier(clf, out_dir / member_file(name, k))
             members.append(clf)
         judge = Ensemble(members)
-        acc = judge.accuracy(test_w, test_cols[label] if len(test_w) else [])
+        acc = judge.accuracy(test_w, test_y)
         acc.update(train_seconds=time.perf_counter() - t0, classes=list(judge.classes), seeds=seeds)
         acc["no_test_windows"] = [c for c in judge.classes if c not in acc["per_class"]]
         out[name], accuracy[name] = judge, acc
@@ -101,6 +104,19 @@ def train_judges(
             f"({acc['train_seconds']:.0f} s)")  # fmt: skip
     write_text(out_dir / INDEX_FILE, json.dumps({"seeds": seeds, "fps": float(fps), "accuracy": accuracy}, indent=1))
     return Judges(out["style"], out["style_pose"], out["action"], accuracy, seeds, float(fps))
+
+
+def judge_labels(label: str, windows: np.ndarray, columns: Mapping[str, np.ndarray], fps: float,
+                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The windows (N', W, 66) a judge of ``label`` learns or is tested on, with their labels (N',): the style
+    column as it is; actions as each window shows them (``actions.window_actions``), windows not scored left out."""
+    if label != "action":
+        return windows, np.asarray(columns[label]).astype(str) if len(windows) else np.zeros(0, str)
+    if len(windows) == 0:
+        return windows, np.zeros(0, str)
+    labels = window_actions(columns["action"], windows, fps)
+    scored = labels != ""
+    return windows[scored], labels[scored]
 
 
 def load_judges(folder: Path) -> Judges:

@@ -17,17 +17,27 @@ import numpy as np
 from reslgan import features as feat
 from reslgan.baselines import GramStyle
 from reslgan.clips import Clip
-from reslgan.evaluate import metrics
+from reslgan.evaluate import metrics, turns
+from reslgan.evaluate.actions import ACTION_CLASSES, TURNABLE_ACTIONS, window_actions
 from reslgan.evaluate.judges import Judges
 from reslgan.pace import action_group
 
+
+def action_column(action: str, what: str) -> str:
+    """The row column counting an output's windows of ``action`` (``what``: ``n``) or those read as it (``ok``)."""
+    return f"action_{what}_{action.replace('-', '_')}"
+
+
+#: Per action class: how many of an output's windows show it, and how many of those the action judge reads so.
+ACTION_COUNT_COLUMNS = tuple(action_column(a, w) for a in ACTION_CLASSES for w in ("n", "ok"))
 CONTENT_COLUMNS = ("traj_err_m", "traj_end_err_m", "turn_vel_err", "fwd_vel_err", "side_vel_err", "joint_vel_err")
 ROW_COLUMNS = (
     "method", "style", "clip", "action", "group", "frames", *CONTENT_COLUMNS, "jitter", "jitter_input",
     "jitter_ratio", "skating_ratio", "skating_before_fix", "skating_input", "contacts_kept", "slide_speed_mps",
     "raw_bone_err_max", "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct",
-    "pred_style_pose", "style_pose_correct", "pred_action", "action_correct", "gram_dist", "spectral_dist", "ms",
-    "fps", "error",
+    "pred_style_pose", "style_pose_correct", "pred_action", "action_correct", *ACTION_COUNT_COLUMNS,
+    "lean_in_deg", "lean_out_deg", "lean_off_deg", "heading_err_deg", "gram_dist", "spectral_dist", "ms", "fps",
+    "error",
 )  # fmt: skip
 TEXT_COLUMNS = ("method", "style", "clip", "action", "group", "pred_style", "pred_style_pose", "pred_action", "error")
 
@@ -132,10 +142,15 @@ class Measurer:
         row["skating_ratio"], row["slide_speed_mps"] = self._skate(out.final)
         row["skating_before_fix"] = self._skate(out.before_fix)[0]
         for name, judge, correct in (("pred_style", self.judges.style, style),
-                                     ("pred_style_pose", self.judges.style_pose, style),
-                                     ("pred_action", self.judges.action, clip.action)):  # fmt: skip
+                                     ("pred_style_pose", self.judges.style_pose, style)):  # fmt: skip
             row[name] = judge.predict_clip(features)[0]
             row[name.replace("pred_", "") + "_correct"] = float(row[name] == correct)
+        row.update(self._actions(clip, features))
+        if content and len(out.final) == clip.n_frames:
+            row.update(turns.turn_figures(clip.positions, out.final, self.fps))
+            if clip.action not in TURNABLE_ACTIONS:  # a run's few curving frames lean by noise: lean is a walk's
+                row["lean_in_deg"] = row["lean_out_deg"] = math.nan
+            row["lean_off_deg"] = abs(row["lean_out_deg"] - row["lean_in_deg"])
         ref = self.refs.get(style)
         if ref is not None:
             spec = metrics.joint_spectrum(features, self.fps, ref.key_joints, *self.spectrum_args)
@@ -146,6 +161,26 @@ class Measurer:
         for g in ("all", group):
             self.embeddings.setdefault((method, style, g), []).append(windows)
         return row
+
+    def _actions(self, clip: Clip, features: np.ndarray) -> dict:
+        """CRA of one output, window by window: each window of the output is read by the action judge and compared
+        with what the input's window at the same frames shows (``actions.window_actions``; the output's own root
+        when a pace change gave it another length). ``action_correct``: the share of its scored windows read right;
+        ``pred_action``: the action read most often; per action class the window counts (``ACTION_COUNT_COLUMNS``)."""
+        judge = self.judges.action
+        windows = judge.clip_windows(features)
+        own = clip.features if len(clip.features) == len(features) else features
+        labels = window_actions([clip.action] * len(windows), judge.clip_windows(own), self.fps)
+        pred = judge.predict(windows).astype(str)
+        scored = labels != ""
+        out: dict = {action_column(a, w): 0.0 for a in ACTION_CLASSES for w in ("n", "ok")}
+        for a in ACTION_CLASSES:
+            out[action_column(a, "n")] = float(np.sum(labels == a))
+            out[action_column(a, "ok")] = float(np.sum((labels == a) & (pred == a)))
+        values, counts = np.unique(pred, return_counts=True)
+        out["pred_action"] = str(values[counts.argmax()]) if len(values) else ""
+        out["action_correct"] = float(np.mean(pred[scored] == labels[scored])) if scored.any() else math.nan
+        return out
 
     def fmd(self) -> dict[tuple[str, str, str], float]:
         """Fréchet distance per (method, style, group) between output and real train windows' embeddings."""

@@ -26,6 +26,7 @@ import yaml
 
 from reslgan.atomic import write_text
 from reslgan.evaluate import goals as goals_table
+from reslgan.evaluate.actions import ACTION_CLASSES
 from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, STRENGTH_COLUMNS
 from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
 from reslgan.skeleton import CANONICAL
@@ -105,6 +106,10 @@ COLUMN_UNITS: dict[str, tuple[str, str]] = {
     "ms_per_clip": ("time per clip", "ms"), "frames_per_s": ("frames/s", ""), "accuracy": ("accuracy", "%"),
     "FMD_vs_identity": ("FMD / identity's", "%"), "path_err_m": ("path error (arc length)", "cm"),
     "path_err_max_m": ("path error, max", "cm"), "order_kept": ("touch-down order kept", "%"), "pace": ("pace", "x"),
+    "CRA_walk": ("CRA walk", "%"), "CRA_turn_left": ("CRA turn left", "%"), "CRA_turn_right": ("CRA turn right", "%"),
+    "CRA_run": ("CRA run", "%"), "lean_kept": ("lean into curve kept", "x"), "lean_in_deg": ("lean, input", "°"),
+    "lean_out_deg": ("lean, output", "°"), "lean_off_deg": ("lean off input's", "°"),
+    "heading_err_deg": ("heading off input's", "°"),
 }  # fmt: skip
 
 
@@ -169,7 +174,9 @@ def table(title: str, rows: Sequence[Mapping[str, object]], columns: Sequence[st
 
 #: Columns of the per-method (× action group) and per-method × style tables.
 OVERVIEW_COLUMNS = (
-    "method", "group", "n", "SRA", "SRA_pose", "CRA", "FMD", "spectral_dist", "gram_dist", "traj_err_m",
+    "method", "group", "n", "SRA", "SRA_pose", "CRA", "CRA_walk", "CRA_turn_left", "CRA_turn_right", "CRA_run",
+    "lean_in_deg", "lean_out_deg", "lean_kept", "lean_off_deg", "heading_err_deg", "FMD", "spectral_dist", "gram_dist",
+    "traj_err_m",
     "traj_end_err_m", "fwd_vel_err", "turn_vel_err", "joint_vel_err", "jitter", "jitter_ratio", "skating_ratio",
     "skating_before_fix", "skating_input", "raw_bone_err_max", "export_bone_err_max", "ms",
 )  # fmt: skip
@@ -183,7 +190,11 @@ LEGEND = " ".join((
     "n: outputs measured (clips × styles). group: walk+turn (walks and turns) and run (runs) apart, all: both.",
     "SRA: share of outputs the style classifier assigns to the target style; SRA_pose: the same by a classifier",
     "that sees only the local pose (no root velocities), so a changed speed cannot pass for a style.",
-    "CRA: share whose action the action classifier still recognises.",
+    "CRA: share of the outputs' windows whose action the action classifier (pose only: the root is the input's)",
+    "reads as the input's window shows it (walk, turn left, turn right, run ...); CRA walk / turn left / turn right /",
+    "run: the same over that action's windows only. lean: the trunk's mean lean into the curve (degrees) on the",
+    "input's turning frames, of the input and the output; lean into curve kept: output's / input's; lean off",
+    "input's: the mean |output's - input's|; heading off input's: the body's facing against the input's (degrees).",
     "FMD: Fréchet distance between style-classifier features of output windows and of real train windows of the",
     "target style and action group (a method's FMD: mean over styles).",
     "spectral_dist: L1 between key-joint Fourier magnitudes of the output and of the style's exemplars (m).",
@@ -275,6 +286,10 @@ def accuracy_lines(summary: EvaluationSummary) -> tuple[list[str], list[str]]:
         lines.append(f"- {label} classifier: **{acc['accuracy']:.1%}** window accuracy, {acc['balanced_accuracy']:.1%} "
                      f"balanced, on {acc['n']} real test windows ({len(acc['classes'])} classes"
                      f"{_seeds_text(acc.get('seeds'))})")  # fmt: skip
+        shown = [c for c in ACTION_CLASSES if label == "action" and c in acc["per_class"]]
+        if shown:
+            lines.append("  - per class: " + ", ".join(f"{c} {acc['per_class'][c]['accuracy']:.1%} "
+                                                    f"({acc['per_class'][c]['n']})" for c in shown))  # fmt: skip
         if acc["no_test_windows"]:
             lines.append(f"  - no test windows for: {', '.join(acc['no_test_windows'])} (accuracy unknown there)")
     style = summary.accuracy.get("style", {})

@@ -38,7 +38,7 @@ from reslgan import baselines, bvh, config, pace, posture, stylize
 from reslgan import features as feat
 from reslgan.atomic import write_text
 from reslgan.clips import Clip
-from reslgan.evaluate import aggregate, figures, metrics
+from reslgan.evaluate import aggregate, figures, metrics, turns
 from reslgan.evaluate.goals import load_goals
 from reslgan.evaluate.judges import Judges, load_judges, train_judges
 from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_references
@@ -52,6 +52,8 @@ from reslgan.stylize import StylizedClip
 from reslgan.train import variant_names
 
 BASELINE_METHODS = ("identity", "gram", "offset")
+#: Clip labels whose first input the report's turn figure shows.
+TURN_CLIP_ACTIONS = ("turn",)
 
 
 def method_name(variant: str) -> str:
@@ -315,6 +317,10 @@ class _Evaluation:
                 produce(m, clips[0], self.styles[0], 0)
         chosen = ecfg["figure_clip"]
         fig_clip = walks_first[0] if chosen is None else clips[min(int(chosen), len(clips) - 1)]
+        # the turn figure's clip: the first input labelled a turn, shown for the verdict's model
+        turn_clip = next((c for c in clips if c.action in TURN_CLIP_ACTIONS), None)
+        lead = report_method(self.methods)
+        self.turn_outputs: dict[str, np.ndarray] = {}
         samples = walks_first[: int(ecfg["sample_clips"])]
         sample_names = {c.name for c in samples}
         gif_styles = set(self.styles[: int(ecfg["sample_gif_styles"])])
@@ -339,6 +345,8 @@ class _Evaluation:
             timing[method].append((seconds, clip.n_frames))
             if clip.name == fig_clip.name:
                 fig_outputs[style][method] = result
+            if turn_clip is not None and clip.name == turn_clip.name and method == lead and not row["error"]:
+                self.turn_outputs[style] = np.asarray(result.final)
             if clip.name in sample_names and not row["error"]:
                 gif = self._write_sample(clip, result, method, style, style in gif_styles)
                 if gif is not None:
@@ -353,7 +361,7 @@ class _Evaluation:
              "frames_per_s": sum(n for _, n in v) / max(1e-12, sum(s for s, _ in v))}
             for m, v in timing.items() if v
         ]  # fmt: skip
-        self.fig_clip = fig_clip
+        self.fig_clip, self.turn_clip = fig_clip, turn_clip
         return rows, timing_rows, fig_outputs, gifs
 
     def _motion(self, fig_outputs: Mapping[str, Mapping[str, StylizedClip]]) -> MotionSample | None:
@@ -462,6 +470,14 @@ class _Evaluation:
                                          f"Fig. 6: key-joint spectra, {style}")  # fmt: skip
             out.append((p, f"Fig. 6, {style}: key-joint Fourier magnitude (mean over clips) vs the style's exemplars"))
         lead = report_method(self.methods)
+        turn = self.turn_clip
+        traces = {s: turns.trace(turn.positions, o, fps) for s, o in self.turn_outputs.items()
+                  if turn is not None and len(o) == turn.n_frames}  # fmt: skip
+        if traces:
+            p = figures.turn_trace(fig_dir / "turn_lean_heading.png", fps, traces,
+                                   f"{lead}: lean and heading on a turn, {turn.name}")  # fmt: skip
+            out.insert(0, (p, f"a turn ({turn.name}) made into each style by {lead}: the trunk's lean to the left and "
+                              "the body's heading over time, the input dashed, its curve shaded"))
         # The per-style goals are asked of walks and turns; clips of other actions only: all clips.
         group = "walk+turn" if any(r["group"] == "walk+turn" for r in summary_rows) else "all"
         bar_rows = [r for r in summary_rows if r["group"] == group]
