@@ -178,7 +178,14 @@ class NeutralReference:
 
 def clip_posture(features: np.ndarray, reference: NeutralReference, k: int = REFERENCE_K) -> np.ndarray:
     """A clip's own posture (63,), feature units: over its windows (the reference's length, half overlapping; the
-    whole clip when shorter), each window's mean pose minus that of the ``k`` reference windows moving most alike."""
+    whole clip when shorter), each window's mean pose minus that of the ``k`` reference windows moving most alike,
+    and never more than a quarter of the reference's windows.
+
+    Why the quarter: with every window of a small reference a neighbour (a model trained on a few clips keeps ten),
+    a right turn is compared with left turns and straight walks as much as with right turns, so its lean into the
+    curve reads as its performer's posture and the drop takes it off (a real right turn leaned 0.2 degree out of
+    its curve instead of 2.4 into it)."""
+    k = min(int(k), max(1, len(reference.means) // 4))
     f = np.asarray(features, dtype=np.float64)
     w = reference.window
     starts = window_starts(len(f), w, max(1, w // 2), whole_if_short=True)

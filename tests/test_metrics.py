@@ -225,3 +225,21 @@ def test_windows_are_labelled_by_what_their_root_does() -> None:
     assert labels.tolist() == ["turn-left", "turn-right", "walk", "", "turn-left", "run"]
     with pytest.raises(ValueError, match="2 clip actions for 6 windows"):
         window_actions(["turn", "walk"], w, FPS)
+
+
+def test_a_chest_twisted_against_the_pelvis_is_off_the_inputs_heading() -> None:
+    """Shoulders turned 10 degrees left and hips 10 degrees right barely move the body's mean facing (the shoulders
+    are wider, so by 3 degrees); the heading error, taken for the pelvis and the chest each on its own, sees both
+    10-degree twists."""
+    from reslgan.evaluate import turns
+    from reslgan.features import rotate_y
+
+    left = _leaning(0.8, 0.0)
+    heading = 0.8 * np.arange(len(left)) / FPS
+    hips = left[:, :1]
+    local = rotate_y(left - hips, -heading[:, None])
+    local[:, 9:] = rotate_y(local[:, 9:], np.full((len(left), 1), np.radians(10.0)))  # the trunk, head and arms
+    local[:, 1:9] = rotate_y(local[:, 1:9], np.full((len(left), 1), np.radians(-10.0)))  # the legs
+    twisted = rotate_y(local, heading[:, None]) + hips
+    assert np.degrees(np.abs(turns.headings(twisted, FPS) - turns.headings(left, FPS))).max() < 4.0
+    assert turns.turn_figures(left, twisted, FPS)["heading_err_deg"] == pytest.approx(10.0, abs=1e-3)

@@ -74,3 +74,13 @@ def test_snakemake_commands_of_the_quick_start_plan(tmp_path: Path) -> None:
                               timeout=300, env=env)  # fmt: skip
         assert proc.returncode == 0, (cmd, proc.stdout[-2000:], proc.stderr[-3000:])
         assert re.search(r"^total\s+\d+$", proc.stdout + proc.stderr, re.M), cmd
+
+
+def test_the_version_is_the_changelogs_newest_entry() -> None:
+    import tomllib
+
+    import reslgan
+
+    version = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["version"]
+    headings = re.findall(r"^## \[(\d+\.\d+\.\d+)\]", (REPO / "CHANGELOG.md").read_text(), re.M)
+    assert headings and headings[0] == version == reslgan.__version__

@@ -479,13 +479,13 @@ class _SameModel:
 
     def __init__(self, features_: np.ndarray, offset: np.ndarray) -> None:
         """The reference is the clip's own 120-frame windows (half overlapping) with ``offset`` (63,) taken off
-        their pose: the clip then stands exactly ``offset`` away from it (fewer than 16 windows: every one is a
-        neighbour of every clip window)."""
-        from reslgan.posture import NeutralReference
+        their pose, each 16 times: the clip then stands exactly ``offset`` away from it (each window's 16 nearest
+        reference windows are its own copies)."""
+        from reslgan.posture import REFERENCE_K, NeutralReference
         from reslgan.windows import window_starts
 
         wins = np.stack([features_[a : a + 120] for a in window_starts(len(features_), 120, 60)])
-        assert len(wins) < 16
+        wins = np.repeat(wins, REFERENCE_K, axis=0)
         wins[..., : features.N_POSE] -= offset
         self.reference = NeutralReference.of_windows(wins)
 
@@ -736,3 +736,24 @@ def test_posture_drop_keeps_a_real_turns_lean_into_its_curve(shared_mocap: Path)
         assert got["lean_in_deg"] > 1.5, kind
         assert abs(got["lean_out_deg"] - got["lean_in_deg"]) <= 1.0, (kind, got)
         assert got["heading_err_deg"] <= 2.0, (kind, got)
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("style", ["old", "tired"])
+def test_a_real_turn_stylized_still_leans_into_its_curve_and_faces_along_it(turn_model: Path, shared_mocap: Path,
+                                                                            style: str) -> None:  # fmt: skip
+    """Real neutral turns the model never saw, one each way, made old and tired by a small model trained on real
+    turns: the trunk still leans into the curve (the inputs lean 2.4-2.8 degrees into it on their turning frames;
+    the outputs at least 0.5 degree, where matching a turn with turns both ways left a right turn at -0.2 to 0.3)
+    and the pelvis and chest face where the input's do (within 8 degrees). The evaluation holds the default model to
+    the stricter goals (0.6 of the input's lean, within 1 degree) over many clips."""
+    from reslgan.evaluate import turns
+    from reslgan.inference.engine import load_trained
+
+    model = load_trained(turn_model)
+    for kind in ("walk-turn-left", "walk-turn-right"):
+        positions = stylize.read_input(shared_mocap / _bandai2(kind, 8), FPS)[0].positions
+        got = turns.turn_figures(positions, stylize.stylize_clip(model, positions, FPS, style).final, FPS)
+        assert got["lean_in_deg"] > 2.0
+        assert got["lean_out_deg"] >= 0.5, (kind, got)
+        assert got["heading_err_deg"] <= 8.0, (kind, got)

@@ -8,7 +8,7 @@ to a judge, whatever its root does. These are per-frame figures on world positio
 * lean: the angle of the trunk (Hips to Neck1) from the vertical towards the character's left (its facing frame's
   +X), in degrees; on a turn it is signed by the input's turning direction, so + is into the curve;
 * heading: the body's facing (``features.facing_directions``: hips and shoulders), and the output's difference from
-  the input's, in degrees.
+  the input's, in degrees; the heading error is that of the pelvis and of the chest, each on its own, averaged.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from reslgan.filters import gaussian_taps, scipy_radius, smooth
 from reslgan.skeleton import CANONICAL
 
 _HIPS, _NECK = CANONICAL.index("Hips"), CANONICAL.index("Neck1")
+_HIP_JOINTS = (CANONICAL.index("LeftUpLeg"), CANONICAL.index("RightUpLeg"))
+_SHOULDER_JOINTS = (CANONICAL.index("LeftArm"), CANONICAL.index("RightArm"))
 #: A frame is on a curve where the input's smoothed heading turns faster than this (degrees per second): a real
 #: 90-degree walking turn here takes about 2 s (45 deg/s); straight walking sways by under 10 deg/s.
 TURNING_MIN_DEG_S = 20.0
@@ -31,9 +33,19 @@ TURNING_SIGMA_S = 0.25
 
 
 def headings(positions: np.ndarray, fps: float) -> np.ndarray:
-    """The body's heading (T,) in radians, unwrapped (``features.facing_directions``)."""
-    facing = feat.facing_directions(positions, fps)
-    return np.unwrap(np.arctan2(facing[:, 0], facing[:, 2]))
+    """The body's heading (T,) in radians, unwrapped (``features.headings``: hips and shoulders together)."""
+    return np.unwrap(feat.headings(positions, fps))
+
+
+def part_headings(positions: np.ndarray, fps: float) -> np.ndarray:
+    """Where the pelvis and where the chest face (T, 2), radians, unwrapped: each from its own across-vector (hips,
+    shoulders) with the features' facing smoothing. Why both: a body can keep their average and twist them apart."""
+    p = np.asarray(positions, dtype=np.float64)
+    out = []
+    for left, right in (_HIP_JOINTS, _SHOULDER_JOINTS):
+        across = p[:, left] - p[:, right]
+        out.append(np.unwrap(np.arctan2(-across[:, 2], across[:, 0])))  # facing = across x up = (-a_z, 0, a_x)
+    return smooth(np.stack(out, axis=1), feat.facing_taps(fps), axis=0)
 
 
 def lateral_lean_deg(positions: np.ndarray, fps: float) -> np.ndarray:
@@ -79,11 +91,11 @@ def trace(reference: np.ndarray, output: np.ndarray, fps: float) -> TurnTrace:
 
 def turn_figures(reference: np.ndarray, output: np.ndarray, fps: float) -> dict[str, float]:
     """Per output: the input's and the output's mean lean into the curve over the input's turning frames
-    (``lean_in_deg``, ``lean_out_deg``; NaN where the input does not turn), and the mean absolute difference of the
-    body's heading from the input's over all frames (``heading_err_deg``)."""
+    (``lean_in_deg``, ``lean_out_deg``; NaN where the input does not turn), and the mean absolute difference of where
+    the pelvis and the chest face from the input's, over all frames and both (``heading_err_deg``)."""
     t = trace(reference, output, fps)
     on = t.turning != 0
     lean_in = float(np.mean(t.lean_in[on] * t.turning[on])) if on.any() else math.nan
     lean_out = float(np.mean(t.lean_out[on] * t.turning[on])) if on.any() else math.nan
-    diff = feat.wrap_angle(np.radians(t.heading_out - t.heading_in))
+    diff = feat.wrap_angle(part_headings(output, fps) - part_headings(reference, fps))
     return {"lean_in_deg": lean_in, "lean_out_deg": lean_out, "heading_err_deg": float(np.degrees(np.abs(diff)).mean())}
