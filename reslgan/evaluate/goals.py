@@ -16,7 +16,7 @@ from pathlib import Path
 import yaml
 
 COMPARISONS = (">=", "<=")
-UNITS = ("%", "cm", "m", "x", "")
+UNITS = ("%", "cm", "m", "x", "°", "")
 _COMBINE = {"max": max, "min": min}
 
 

@@ -14,7 +14,7 @@
 # run each on its own, ``reslgan.evaluate.actions``; lean and heading: ``reslgan.evaluate.turns``).
 # The style goals are issue 12's (overall SRA >= 0.90, pose-only >= 0.85; per style the seed summary asks
 # SRA >= 0.80 and pose-only >= 0.70, see aggregate.PER_STYLE_GOALS).
-#   unit        how the value is shown: "%" (a share, shown x 100), "cm" (metres, shown x 100), "m", "x", ""
+#   unit        how the value is shown: "%" (a share, shown x 100), "cm" (metres, shown x 100), "m", "x", "°", ""
 goals:
   - key: style
     label: style recognised (SRA)
@@ -120,11 +120,11 @@ goals:
     comparison: "<="
     threshold: 1.0
     goal: "≤ 1°"
-    unit: ""
+    unit: "°"
   - key: heading
     label: body heading off the input's (mean, degrees)
     column: heading_err_deg
     comparison: "<="
     threshold: 8.0
     goal: "≤ 8°"
-    unit: ""
+    unit: "°"

@@ -137,6 +137,8 @@ def quantity(value: object, unit: str = "") -> str:
         return f"{significant(100 * v)} cm"
     if unit == "x":
         return f"{significant(v)} ×"
+    if unit == "°":
+        return f"{significant(v)}°"
     return significant(v) + (f" {unit}" if unit else "")
 
 
@@ -194,7 +196,8 @@ LEGEND = " ".join((
     "reads as the input's window shows it (walk, turn left, turn right, run ...); CRA walk / turn left / turn right /",
     "run: the same over that action's windows only. lean: the trunk's mean lean into the curve (degrees) on the",
     "input's turning frames, of the input and the output; lean into curve kept: output's / input's; lean off",
-    "input's: the mean |output's - input's|; heading off input's: the body's facing against the input's (degrees).",
+    "input's: the mean |output's - input's|; heading off input's: where the pelvis and the chest face against the",
+    "input's (degrees).",
     "FMD: Fréchet distance between style-classifier features of output windows and of real train windows of the",
     "target style and action group (a method's FMD: mean over styles).",
     "spectral_dist: L1 between key-joint Fourier magnitudes of the output and of the style's exemplars (m).",
@@ -416,7 +419,7 @@ def summary_markdown(summary: EvaluationSummary) -> str:
 
 
 #: Figures the report shows up front (per-style bars, then the content figures, Fig. 8); by file-name prefix.
-_STYLE_FIGURES = ("style_bars",)
+_STYLE_FIGURES = ("style_bars", "turn_")
 _CONTENT_FIGURES = ("fig8_",)
 
 
