@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from reslgan import baselines, bvh, config, pace, posture, stylize
+from reslgan import __version__, baselines, bvh, config, pace, posture, stylize
 from reslgan import features as feat
 from reslgan.atomic import write_text
 from reslgan.clips import Clip
@@ -475,7 +475,7 @@ class _Evaluation:
                   if turn is not None and len(o) == turn.n_frames}  # fmt: skip
         if traces:
             p = figures.turn_trace(fig_dir / "turn_lean_heading.png", fps, traces,
-                                   f"{lead}: lean and heading on a turn, {turn.name}")  # fmt: skip
+                                   f"{lead} {__version__}: lean and heading on a turn, {turn.name}")  # fmt: skip
             out.insert(0, (p, f"a turn ({turn.name}) made into each style by {lead}: the trunk's lean to the left and "
                               "the body's heading over time, the input dashed, its curve shaded"))
         # The per-style goals are asked of walks and turns; clips of other actions only: all clips.
