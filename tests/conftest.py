@@ -38,16 +38,27 @@ def torch_one_thread():
     torch.set_num_threads(before)
 
 
-@pytest.fixture(scope="session")
-def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
-    """A real (ci-sized) Res-LGAN model file: refine pretraining + GAN on windows of three real clips."""
+def _small_model(rows: list[dict], root: Path, window: int) -> Path:
+    """A ci-sized model trained on the catalogue ``rows`` (real clips): refine pretraining + GAN, files in ``root``."""
     from reslgan import dataset
     from reslgan.clips import write_store
     from reslgan.shards import write_shards
     from reslgan.train.gan import train_gan
     from reslgan.train.refine import pretrain_refine
 
-    root = tmp_path_factory.mktemp("tiny_model")
+    write_store([dataset.prepare_clip(row, 60.0) for row in rows], root / "store.h5")
+    write_shards([root / "store.h5"], root / "shards", window=window, stride=window // 2, val_fraction=0.0,
+                 test_fraction=0.0)  # fmt: skip
+    index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
+    cfg = {"preset": "ci"}
+    pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
+    train_gan(index, stats, root / "refine.pt", root / "gan.npz", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
+    return root / "gan.npz"
+
+
+@pytest.fixture(scope="session")
+def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
+    """A real (ci-sized) Res-LGAN model file: refine pretraining + GAN on windows of three real clips."""
     rows = [
         {"clip": "neutral", "path": str(shared_mocap / "cmu/mb2010/12_01.bvh"), "action": "walk", "style": "neutral"},
         {"clip": "tired", "path": str(shared_mocap / "styled/bandai1/dataset-1_walk_tired_001.bvh"),
@@ -55,13 +66,7 @@ def tiny_model(shared_mocap: Path, tmp_path_factory) -> Path:
         {"clip": "old", "path": str(shared_mocap / "styled/bandai1/dataset-1_walk_old_001.bvh"),
          "action": "walk", "style": "old"},
     ]  # fmt: skip
-    write_store([dataset.prepare_clip(row, 60.0) for row in rows], root / "store.h5")
-    write_shards([root / "store.h5"], root / "shards", window=60, stride=30, val_fraction=0.0, test_fraction=0.0)
-    index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
-    cfg = {"preset": "ci"}
-    pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
-    train_gan(index, stats, root / "refine.pt", root / "gan.npz", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
-    return root / "gan.npz"
+    return _small_model(rows, tmp_path_factory.mktemp("tiny_model"), window=60)
 
 
 def workflow_copy(tmp_path: Path) -> Path:
@@ -141,23 +146,10 @@ def evaluated(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def turn_model(shared_mocap: Path, tmp_path_factory) -> Path:
     """A real (ci-sized) model trained on real Bandai-2 walks and turns both ways: neutral, old and tired."""
-    from reslgan import dataset
-    from reslgan.clips import write_store
-    from reslgan.shards import write_shards
-    from reslgan.train.gan import train_gan
-    from reslgan.train.refine import pretrain_refine
-
-    root = tmp_path_factory.mktemp("turn_model")
     bandai = {"neutral": "normal", "old": "elderly", "tired": "exhausted"}
-    rows = [{"clip": f"{style}_{kind}_{n}", "action": "turn" if "turn" in kind else "walk", "style": style,
+    rows = [{"clip": f"{style}_{kind}_{n}", "action": "turn", "style": style,
              "path": str(shared_mocap / f"styled/bandai2/dataset-2_{kind}_{name}_{n:03d}.bvh")}
             for style, name in bandai.items() for kind in ("walk-turn-left", "walk-turn-right") for n in (1, 2)]
     rows.append({"clip": "neutral_walk_1", "action": "walk", "style": "neutral",
                  "path": str(shared_mocap / "styled/bandai2/dataset-2_walk_normal_001.bvh")})  # fmt: skip
-    write_store([dataset.prepare_clip(row, 60.0) for row in rows], root / "store.h5")
-    write_shards([root / "store.h5"], root / "shards", window=120, stride=60, val_fraction=0.0, test_fraction=0.0)
-    index, stats = root / "shards" / "index.parquet", root / "shards" / "stats.npz"
-    cfg = {"preset": "ci"}
-    pretrain_refine(index, stats, root / "refine.pt", root / "r.csv", root / "r.png", cfg, 0, "cpu")
-    train_gan(index, stats, root / "refine.pt", root / "gan.npz", root / "g.csv", root / "g.png", cfg, "full", 0, "cpu")
-    return root / "gan.npz"
+    return _small_model(rows, tmp_path_factory.mktemp("turn_model"), window=120)
