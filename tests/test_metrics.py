@@ -243,3 +243,16 @@ def test_a_chest_twisted_against_the_pelvis_is_off_the_inputs_heading() -> None:
     twisted = rotate_y(local, heading[:, None]) + hips
     assert np.degrees(np.abs(turns.headings(twisted, FPS) - turns.headings(left, FPS))).max() < 4.0
     assert turns.turn_figures(left, twisted, FPS)["heading_err_deg"] == pytest.approx(10.0, abs=1e-3)
+
+
+def test_the_turn_figure_draws_lean_and_heading(tmp_path) -> None:
+    from matplotlib.image import imread
+
+    from reslgan.evaluate import figures, turns
+
+    left = _leaning(0.8, 3.0)
+    traces = {"out": turns.trace(left, _leaning(0.8, -3.0), FPS), "same": turns.trace(left, left, FPS)}
+    path = figures.turn_trace(tmp_path / "turn.png", FPS, traces, "a left turn")
+    image = imread(path)
+    assert image.shape[:2] == (460, 1100)  # 11 x 4.6 inches at 100 dpi
+    assert image[..., :3].std() > 0.05  # drawn, not blank

@@ -173,7 +173,7 @@ class Measurer:
         labels = window_actions([clip.action] * len(windows), judge.clip_windows(own), self.fps)
         pred = judge.predict(windows).astype(str)
         scored = labels != ""
-        out: dict = {action_column(a, w): 0.0 for a in ACTION_CLASSES for w in ("n", "ok")}
+        out: dict = {}
         for a in ACTION_CLASSES:
             out[action_column(a, "n")] = float(np.sum(labels == a))
             out[action_column(a, "ok")] = float(np.sum((labels == a) & (pred == a)))
