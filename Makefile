@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 JOBS ?= 2
 
-.PHONY: install test test-blender test-slurm eval lint bench clean
+.PHONY: install test test-blender test-slurm eval lint bench clean release-model bundle-model
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "reslgan needs Python >= 3.11 (found " + sys.version.split()[0] + "); set PYTHON=python3.11")'
@@ -49,6 +49,17 @@ test-slurm: $(STAMP)
 
 eval: $(STAMP)
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake -j$(JOBS) results/eval
+
+# make release-model: train (if needed) and write the release model of the shared data (results/release/model.npz);
+# make bundle-model: copy it into the package as the model stylize uses without --model (reslgan/release/model.npz).
+RELEASE_CONFIG ?= config/shared.yaml
+
+release-model: $(STAMP)
+	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake -j$(JOBS) results/release/model.npz --configfile $(RELEASE_CONFIG)
+
+bundle-model:
+	test -f results/release/model.npz || { echo "no results/release/model.npz: run make release-model first"; exit 2; }
+	cp results/release/model.npz reslgan/release/model.npz
 
 lint: $(STAMP)
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake --lint

@@ -15,3 +15,5 @@ styles: [neutral, tired, old, active, feminine, masculine, youthful]
 windows:
   length: 120           # most real runs here last 2-4 s: 2-s windows keep them
   stride: 60
+release:
+  licence: "CC BY-NC 4.0, non-commercial use only: almost all of the training clips are Bandai-Namco-Research-Motiondataset 1 and 2 (c) 2022 Bandai Namco Research Inc.; the others CMU (free for any use), Xia et al. and BFA (their repositories' terms)"

@@ -17,6 +17,7 @@ from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
 from reslgan.pace import pace_factor
 from reslgan.posture import check_posture
+from reslgan.release import resolve_model
 from reslgan.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
 
 #: Inputs per ``stylize_files`` call: enough clips for the batched networks, few enough to keep memory small.
@@ -94,7 +95,7 @@ def _worker_task(args: tuple) -> tuple[list[StylizeReport], list[tuple[str, str]
 
 
 def stylize_batch(
-    model: TrainedModel | str | os.PathLike,
+    model: TrainedModel | str | os.PathLike | None,
     styles: list[str],
     inputs: list[str | os.PathLike],
     out_dir: str | os.PathLike,
@@ -111,8 +112,8 @@ def stylize_batch(
 ) -> BatchResult:
     """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
 
-    ``model``: a loaded model or a model file. One model load per process; each input is read and
-    retargeted once for all its styles, and ``CHUNK`` inputs go through the networks together. ``jobs`` > 1
+    ``model``: a loaded model or a model file (None: the bundled model). One model load per process; each input is
+    read and retargeted once for all its styles, and ``CHUNK`` inputs go through the networks together. ``jobs`` > 1
     runs that many worker processes (each loading the model file once): every input is independent, so the files
     are the same for any ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the
     usual ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
@@ -121,7 +122,7 @@ def stylize_batch(
     half-written output. Unknown styles and a strength outside [0, 2] fail before any work.
     """
     t_start = time.perf_counter()
-    model_path = None if isinstance(model, TrainedModel) else Path(model)
+    model_path = None if isinstance(model, TrainedModel) else resolve_model(model)
     loaded = load_model(model_path) if model_path is not None else model
     for style in styles:
         check_style(loaded, style)
@@ -192,7 +193,7 @@ LIBRARY_FIELDS = ("input", "style", "output", "frames", "fps", "family", "raw_bo
 
 
 def stylize_library(
-    model_path: str | os.PathLike,
+    model_path: str | os.PathLike | None,
     inputs: list[str | os.PathLike],
     out_dir: str | os.PathLike,
     *,

@@ -107,6 +107,13 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     if args.list_styles:
         for style in stylize.list_styles(args.model):
             print(style)
+        if args.model is None:
+            from reslgan.release import release_record
+
+            record = release_record()
+            print(f"(the bundled model: {record.get('data', {}).get('train_clips', '?')} training clips, commit "
+                  f"{str(record.get('commit', '?'))[:12]}; licence: {record.get('licence', 'unknown')})",
+                  file=sys.stderr)  # fmt: skip
         return 0
     if not args.inputs or not args.output or not args.style:
         raise ValueError("stylize needs --style STYLE, input BVH file(s) or folder(s) and -o OUT (or --list-styles)")
@@ -277,7 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "OUTDIR/<style>/<input name>.bvh; a bad input is reported and skipped, and the exit status is "
                        "2 at the end if any failed.")
     p.add_argument("inputs", nargs="*", metavar="INPUT", help="input BVH file(s) or folder(s)")
-    p.add_argument("--model", required=True, help="trained GAN model file (results/models/gan_full.npz)")
+    p.add_argument("--model", default=None,
+                   help="trained GAN model file (e.g. results/models/gan_full.npz); default: the model bundled with "
+                        "reslgan, trained on the shared data, almost all of it Bandai-Namco-Research-Motiondataset "
+                        "(CC BY-NC 4.0: its outputs are for non-commercial use only; reslgan stylize --list-styles "
+                        "and the README say more)")
     p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
     p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
     _skeleton_option(p)

@@ -30,6 +30,7 @@ from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
 from reslgan.pace import pace_factor, warp
 from reslgan.posture import check_posture, offset_size, performer_posture
+from reslgan.release import resolve_model
 from reslgan.skeleton import CANONICAL
 from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
@@ -121,14 +122,15 @@ def _fk(quats: np.ndarray, root: np.ndarray) -> np.ndarray:
     return forward_kinematics(CANONICAL, quats, translations)[0]
 
 
-def load_model(model_path: str | os.PathLike) -> TrainedModel:
-    """The trained GAN model file as a ``TrainedModel`` (ValueError naming the file when it is not one)."""
+def load_model(model_path: str | os.PathLike | None = None) -> TrainedModel:
+    """The trained GAN model file as a ``TrainedModel`` (ValueError naming the file when it is not one); None: the
+    model bundled with reslgan (``reslgan.release``)."""
     from reslgan.inference.engine import load_trained
 
-    return load_trained(Path(model_path))
+    return load_trained(resolve_model(model_path))
 
 
-def list_styles(model_path: str | os.PathLike) -> list[str]:
+def list_styles(model_path: str | os.PathLike | None = None) -> list[str]:
     """Target styles of a trained model, in its embedding order."""
     return list(load_model(model_path).styles)
 
@@ -377,7 +379,7 @@ def stylize_files(
 
 
 def stylize_file(
-    model_path: str | os.PathLike,
+    model_path: str | os.PathLike | None,
     style: str,
     in_bvh: str | os.PathLike,
     out_bvh: str | os.PathLike,
@@ -398,12 +400,11 @@ def stylize_file(
     rate (default the model's; the model itself always runs at its training rate). fps_in: the input's
     true capture rate when its Frame Time is wrong (CMU trials captured at 60 fps whose BVH says 120).
     fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
-    GIF (input | output). ``model``: an already loaded model (then ``model_path`` is only named in
-    messages). strength: how much of the style's change to apply (0: the input, 1: the model, up to 2).
-    pace: keep (default), style or a playback speed (``reslgan.pace``). posture: drop (default) or keep the input
-    performer's own posture (``stylize_clips``). Raises BVHError for an unreadable BVH,
-    RetargetError for an unknown skeleton, ValueError for an unknown
-    style or a file that is not a model.
+    GIF (input | output). ``model_path`` None: the bundled model. ``model``: an already loaded model (then
+    ``model_path`` is only named in messages). strength: how much of the style's change to apply (0: the input,
+    1: the model, up to 2). pace: keep (default), style or a playback speed (``reslgan.pace``). posture: drop
+    (default) or keep the input performer's own posture (``stylize_clips``). Raises BVHError for an unreadable
+    BVH, RetargetError for an unknown skeleton, ValueError for an unknown style or a file that is not a model.
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model

@@ -123,6 +123,11 @@ fewshot:
 
 # Batch stylization by the workflow (target results/stylized): every BVH of `inputs` (files or folders) into every
 # style (null: all the model knows), with the `variant` model; OUT/<style>/<name>.bvh plus index.tsv and rejects.tsv.
+# the release model (target results/release/model.npz; `make bundle-model` copies it into the package): the licence
+# of its training data, which the model inherits, written into its record
+release:
+  licence: "CMU Graphics Lab Motion Capture Database: free for research and commercial use (mocap.cs.cmu.edu)"
+
 stylize:
   inputs: !spec {default: [], items: {type: string}}
   styles: !spec {default: null, type: ["null", array], items: {type: string}, minItems: 1}

@@ -79,3 +79,20 @@ use rule train_gan as train_gan_seed with:
         results_path("seeds/{seed}/logs/train_gan_{variant}.log"),
     benchmark:
         results_path("seeds/{seed}/benchmarks/train_gan_{variant}.tsv")
+
+
+rule release_model:
+    """The model that ships (``make bundle-model`` copies it into the package): the selected default model with a
+    record of its training data, their licence, the commit and the training config."""
+    input:
+        model=results_path("models/gan_full.npz"),
+        shards=data_path("shards"),
+    output:
+        results_path("release/model.npz"),
+    params:
+        licence=config["release"]["licence"],
+        cfg={"train": GAN_CFG, "data": {k: config.get(k) for k in ("source", "styles", "windows", "split", "seed")}},
+    log:
+        results_path("logs/release_model.log"),
+    script:
+        "../scripts/release_model.py"

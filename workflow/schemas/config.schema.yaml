@@ -535,6 +535,12 @@ properties:
         minimum: 1
       evaluate:
         type: object
+  release:
+    type: object
+    additionalProperties: false
+    properties:
+      licence:
+        type: string
   stylize:
     type: object
     additionalProperties: false
@@ -581,4 +587,5 @@ required:
 - resources
 - evaluate
 - fewshot
+- release
 - stylize
