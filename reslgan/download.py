@@ -342,3 +342,66 @@ def download_trials(
         write_lock(lock_path, lock)
         rows.append(_row(tid, dest, "fetched", sha256=digest, size=size, url=locked_url))
     return rows
+
+
+# --- pinned files of public repositories -------------------------------------------------------------------
+
+#: Where ``source: public`` fetches from: files at ``<base>/<owner>/<repo>/<commit>/<path>`` (config key
+#: ``download.github_raw``; a mirror in the same layout, or a local folder or ``file://`` URL of one, works too).
+GITHUB_RAW = "https://raw.githubusercontent.com"
+#: The pinned table's columns ``download_pinned`` reads (``tools/pin_public_data.py`` writes the table).
+PINNED_COLUMNS = ("path", "repo", "commit", "source_path", "sha256", "size")
+
+
+def pinned_url(base: str, row: dict) -> str:
+    """The URL (or local path) of one pinned file: ``<base>/<owner>/<repo>/<commit>/<path>``."""
+    tail = "/".join(urllib.parse.quote(part) for part in (*row["repo"].split("/"), row["commit"],
+                                                          *row["source_path"].split("/")))  # fmt: skip
+    if "://" in base:
+        return f"{base.rstrip('/')}/{tail}"
+    return str(Path(base).expanduser() / urllib.parse.unquote(tail))
+
+
+def download_pinned(rows: Iterable[dict], base: str, out_dir: Path, *, timeout: float = 30, retries: int = 4,
+                    progress: bool = True) -> list[dict]:  # fmt: skip
+    """Make ``out_dir/<path>`` exist with the pinned sha256 for every row of a pinned table (``PINNED_COLUMNS``).
+
+    A file already there with the pinned hash is kept ("cached"); one with another hash is an error (the pinned
+    data changed on disk: delete it to fetch it again); a missing one is fetched from ``pinned_url`` through pooch
+    (retries, a temporary file moved into place only once its sha256 matched the pin) or copied from a local
+    mirror with the same check ("fetched"). Any file that cannot be fetched or does not match its pin stops the
+    whole download with a DownloadError naming it: the training data is the table, not what happened to arrive.
+    Returns one row per file: path, sha256, size, status, url.
+    """
+    out_dir = Path(out_dir)
+    done = []
+    for row in rows:
+        missing = [c for c in PINNED_COLUMNS if not row.get(c)]
+        if missing:
+            raise DownloadError(f"pinned file {row.get('path', '?')}: no {', '.join(missing)} in the table")
+        dest = (out_dir / row["path"]).resolve()
+        if out_dir.resolve() not in dest.parents:
+            raise DownloadError(f"pinned file {row['path']}: the path leaves the download folder")
+        url = pinned_url(base, row)
+        if dest.is_file():
+            digest = pooch.file_hash(str(dest))
+            if digest != row["sha256"]:
+                raise DownloadError(f"{dest}: changed since it was pinned ({row['repo']}@{row['commit'][:12]} "
+                                    f"{row['source_path']}): expected sha256 {row['sha256']}, found {digest}; delete "
+                                    "the file to download it again")  # fmt: skip
+            done.append({"path": str(dest), "sha256": digest, "size": dest.stat().st_size, "status": "cached",
+                         "url": url})  # fmt: skip
+            continue
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            _fetch(url, dest, row["sha256"], timeout=timeout, retries=retries, progress=progress)
+        except SourceUnreachableError as exc:
+            raise SourceUnreachableError(f"{row['path']}: {exc}. If you are offline or use a mirror, set the config "
+                                         "key `download.github_raw` to its base URL or folder (files at "
+                                         "<base>/<owner>/<repo>/<commit>/<path>)", url=exc.url) from exc  # fmt: skip
+        except DownloadError as exc:
+            raise DownloadError(f"pinned file {row['path']} ({row['repo']}@{row['commit'][:12]}): {exc}",
+                                url=exc.url, status=exc.status) from exc  # fmt: skip
+        done.append({"path": str(dest), "sha256": row["sha256"], "size": dest.stat().st_size, "status": "fetched",
+                     "url": url})  # fmt: skip
+    return done

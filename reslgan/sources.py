@@ -2,6 +2,9 @@
 
 - ``cmu``: download the configured CMU trials (URL template or local mirror), capture rates from the
   CMU index (trials captured at 60 fps although the BVH says 120), labels from the config.
+- ``public``: the files of public GitHub repositories pinned in a table (repository, commit, path, sha256; by
+  default ``reslgan/presets/public_mocap.tsv``, the files config/shared.yaml reads), fetched and verified, then
+  catalogued like a local folder with that table as its labels.
 - ``bvh_dir``: any local folder plus a labels table (TSV/CSV: path, action, style, subject, skeleton).
 - ``synthetic``: procedural clips on the CMU 31-joint skeleton, written as BVH first so the rest of the
   pipeline runs exactly as on real data.
@@ -14,6 +17,9 @@ from pathlib import Path
 from reslgan import cmu_index, download
 from reslgan.atomic import write_tsv
 from reslgan.dataset import CATALOG_FIELDS, REJECT_FIELDS, catalog_from_table
+
+#: The packaged pinned table (``tools/pin_public_data.py`` writes it).
+PINNED_TABLE = "public_mocap.tsv"
 
 
 def _select(styles: list[str] | None, style: str, file: str) -> dict | None:
@@ -52,6 +58,30 @@ def cmu_catalog(
         )  # fmt: skip
     write_tsv(catalog_path, rows, CATALOG_FIELDS)
     write_tsv(rejects_path, rejects, REJECT_FIELDS)
+    return len(rows)
+
+
+def pinned_table(cfg: dict) -> Path:
+    """The pinned table of ``source: public``: config ``download.files``, or the packaged one when empty."""
+    from reslgan.config import PRESET_DIR
+
+    return Path(cfg["files"]) if cfg.get("files") else PRESET_DIR / PINNED_TABLE
+
+
+def public_catalog(cfg: dict, raw_dir: Path, catalog_path: Path, rejects_path: Path,
+                   styles: list[str] | None = None) -> int:  # fmt: skip
+    """Fetch the pinned files of ``cfg`` (the ``download`` section: ``files``, ``github_raw``, ``timeout_s``,
+    ``retries``) into ``raw_dir`` and write their catalogue; returns its size. Files of a style not in ``styles``
+    are not fetched and are listed as rejects."""
+    from reslgan.dataset import read_table
+
+    table = pinned_table(cfg)
+    wanted = [r for r in read_table(table) if styles is None or r["style"] in styles]
+    download.download_pinned(wanted, str(cfg["github_raw"]), Path(raw_dir), timeout=float(cfg.get("timeout_s", 30)),
+                             retries=int(cfg.get("retries", 4)))  # fmt: skip
+    rows, kept_out = catalog_from_table(table, Path(raw_dir), styles=styles)
+    write_tsv(catalog_path, rows, CATALOG_FIELDS)
+    write_tsv(rejects_path, kept_out, REJECT_FIELDS)
     return len(rows)
 
 

@@ -390,3 +390,100 @@ def test_cmu_index_inline_csv(tmp_path: Path) -> None:
     csv_path.write_text('"Subject","Trial #","Motion Description","framerate"\n7,1,"walk",120\n7,2,"x",fast\n')
     with pytest.raises(CmuIndexError, match=r"CMU_data.csv:3: bad Subject/Trial #/framerate"):
         load_cmu_index(csv_path)
+
+
+# --- pinned files of public repositories (source: public) ---------------------------------------------------
+
+
+def _pinned(srv: FaultServer, files: dict[str, bytes]) -> list[dict]:
+    """Publish ``files`` (path -> bytes) at <root>/<owner>/<repo>/<commit>/<path> and return their pinned rows."""
+    rows = []
+    for k, (path, data) in enumerate(files.items()):
+        row = {"path": f"set/{path}", "repo": "owner/repo", "commit": f"{k:040d}", "source_path": f"data/{path}",
+               "sha256": sha(data), "size": str(len(data))}  # fmt: skip
+        target = srv.root / "owner" / "repo" / row["commit"] / "data" / path
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
+        rows.append(row)
+    return rows
+
+
+def test_pinned_files_are_fetched_verified_and_then_cached(server: FaultServer, tmp_path: Path) -> None:
+    from reslgan.download import download_pinned
+
+    rows = _pinned(server, {"a.bvh": make_bvh(300, seed=1), "b/c.bvh": BIG})
+    out = tmp_path / "raw"
+    got = download_pinned(rows, server.url(""), out, retries=0, progress=False)
+    assert [r["status"] for r in got] == ["fetched", "fetched"]
+    assert (out / "set/b/c.bvh").read_bytes() == BIG and got[1]["sha256"] == sha(BIG)
+    assert server.log == [f"/owner/repo/{r['commit']}/{r['source_path']}" for r in rows]
+    assert [r["status"] for r in download_pinned(rows, server.url(""), out, progress=False)] == ["cached", "cached"]
+    assert len(server.log) == 2
+    # a file changed on disk since it was pinned is refused, never silently re-fetched
+    (out / "set/a.bvh").write_bytes(make_bvh(300, seed=9))
+    with pytest.raises(DownloadError, match=r"set/a\.bvh: changed since it was pinned \(owner/repo@000000000000 "
+                                            r"data/a\.bvh\): expected sha256 [0-9a-f]{64}, found"):  # fmt: skip
+        download_pinned(rows, server.url(""), out, progress=False)
+
+
+@pytest.mark.parametrize("fault", ["hash", "404", "drop"])
+def test_a_bad_pinned_file_stops_the_download_naming_it_and_leaves_nothing(server: FaultServer, tmp_path: Path,
+                                                                          fault: str) -> None:  # fmt: skip
+    from reslgan.download import download_pinned
+
+    rows = _pinned(server, {"a.bvh": BIG})
+    url = f"/owner/repo/{rows[0]['commit']}/data/a.bvh"
+    if fault == "hash":  # the server's file is not the pinned one
+        (server.root / url.lstrip("/")).write_bytes(make_bvh(3000, seed=5))
+        match = r"pinned file set/a\.bvh \(owner/repo@000000000000\): .* does not match"
+    elif fault == "404":
+        (server.root / url.lstrip("/")).unlink()
+        match = r"pinned file set/a\.bvh \(owner/repo@000000000000\): .*HTTP 404"
+    else:  # the connection drops mid-body on every try
+        server.faults[url] = ["drop", "drop"]
+        match = r"pinned file set/a\.bvh \(owner/repo@000000000000\): .*download failed after 2 attempt\(s\)"
+    out = tmp_path / "raw"
+    with pytest.raises(DownloadError, match=match):
+        download_pinned(rows, server.url(""), out, retries=1, progress=False)
+    assert_nothing_left(out)
+
+
+def test_a_dropped_connection_is_retried_for_a_pinned_file(server: FaultServer, tmp_path: Path) -> None:
+    from reslgan.download import download_pinned
+
+    rows = _pinned(server, {"a.bvh": BIG})
+    server.faults[f"/owner/repo/{rows[0]['commit']}/data/a.bvh"] = ["drop"]
+    got = download_pinned(rows, server.url(""), tmp_path / "raw", retries=1, progress=False)
+    assert got[0]["status"] == "fetched" and (tmp_path / "raw/set/a.bvh").read_bytes() == BIG
+
+
+def test_pinned_files_from_a_local_mirror_folder(tmp_path: Path) -> None:
+    from reslgan.download import download_pinned, pinned_url
+
+    data = make_bvh(200)
+    row = {"path": "x/a.bvh", "repo": "o/r", "commit": "c" * 40, "source_path": "d/a.bvh", "sha256": sha(data),
+           "size": str(len(data))}  # fmt: skip
+    mirror = tmp_path / "mirror"
+    assert pinned_url(str(mirror), row) == str(mirror / "o/r" / ("c" * 40) / "d/a.bvh")
+    assert pinned_url("https://host/base/", row) == f"https://host/base/o/r/{'c' * 40}/d/a.bvh"
+    (mirror / "o/r" / ("c" * 40) / "d").mkdir(parents=True)
+    (mirror / "o/r" / ("c" * 40) / "d/a.bvh").write_bytes(data)
+    assert download_pinned([row], str(mirror), tmp_path / "raw")[0]["status"] == "fetched"
+    with pytest.raises(DownloadError, match=r"pinned file \.\./a\.bvh: the path leaves the download folder"):
+        download_pinned([{**row, "path": "../a.bvh"}], str(mirror), tmp_path / "raw")
+    with pytest.raises(DownloadError, match=r"pinned file x/a\.bvh: no sha256 in the table"):
+        download_pinned([{**row, "sha256": ""}], str(mirror), tmp_path / "raw")
+
+
+def test_the_packaged_pinned_table_is_the_shared_manifest(shared_manifest: list[dict[str, str]]) -> None:
+    """Every file config/shared.yaml reads is pinned with the manifest's repository, commit, path and sha256."""
+    from reslgan.dataset import read_table
+    from reslgan.sources import pinned_table
+
+    rows = {r["path"]: r for r in read_table(pinned_table({"files": ""}))}
+    assert len(rows) == len(shared_manifest) == 944
+    for m in shared_manifest:
+        r = rows[m["relpath"]]
+        assert (r["repo"], r["commit"], r["source_path"], r["sha256"], r["size"]) == (
+            m["source_repo"], m["source_commit"], m["source_path"], m["sha256"], m["size_bytes"])
+        assert (r["action"], r["style"], r["fps"]) == (m["action"], m["style"], m["fps"])

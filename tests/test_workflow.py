@@ -280,3 +280,59 @@ def test_fewshot_target(tmp_path: Path) -> None:
     overlay.write_text(f"stylize: {{inputs: [{library}], styles: [zombie], model: {models / 'added_2.npz'}}}\n")
     _snakemake(work, "results/stylized", "--configfile", "config/ci.yaml", str(overlay))
     assert (work / "results" / "stylized" / "zombie" / source.name).is_file()
+
+
+@pytest.mark.shared
+def test_public_source_from_a_loopback_mirror_builds_the_shared_shards(tmp_path: Path, shared_mocap: Path) -> None:
+    """config/public.yaml fetches every pinned file from a mirror in the public layout (<owner>/<repo>/<commit>/
+    <path>, here a server on 127.0.0.1), each matching its sha256, and builds the same shards as config/shared.yaml
+    reading ../shared/mocap: the same clips, styles, actions and splits, the same windows."""
+    import functools
+    import threading
+    from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+
+    from reslgan.dataset import read_table
+    from reslgan.shards import load_windows
+    from reslgan.sources import pinned_table
+
+    www = tmp_path / "www"
+    for row in read_table(pinned_table({})):
+        link = www / row["repo"] / row["commit"] / row["source_path"]
+        link.parent.mkdir(parents=True, exist_ok=True)
+        link.symlink_to(shared_mocap / row["path"])
+
+    class Quiet(SimpleHTTPRequestHandler):
+        def log_message(self, format: str, *args: object) -> None:
+            pass
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Quiet, directory=str(www)))
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    thread.start()
+    work = workflow_copy(tmp_path)
+    try:
+        _snakemake(work, "--until", "shards", "--configfile", "config/public.yaml", "--config",
+                   f"download={{github_raw: 'http://127.0.0.1:{server.server_address[1]}'}}")  # fmt: skip
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(5)
+    _snakemake(work, "--until", "shards", "--configfile", "config/shared.yaml", "--config",
+               f"bvh_dir={{root: '{shared_mocap}', labels: '{shared_mocap / 'MANIFEST.tsv'}'}}")  # fmt: skip
+    import hashlib
+
+    import yaml
+
+    styles = yaml.safe_load((work / "config" / "public.yaml").read_text())["styles"]
+    pinned = {r["path"]: r["sha256"] for r in read_table(pinned_table({})) if r["style"] in styles}
+    raw = work / "data" / "public" / "raw" / "public"
+    fetched = {str(p.relative_to(raw)): hashlib.sha256(p.read_bytes()).hexdigest() for p in raw.rglob("*.bvh")}
+    assert fetched == pinned and len(fetched) == 863  # the configured styles' files only, each as pinned
+    public = work / "data" / "public" / "shards" / "index.parquet"
+    shared = work / "data" / "shared" / "shards" / "index.parquet"
+    a, b = load_index(public), load_index(shared)
+    keys = ("clip", "style", "action", "subject", "family", "start", "split")
+    assert [tuple(map(str, r)) for r in zip(*(a[k] for k in keys), strict=True)] == [
+        tuple(map(str, r)) for r in zip(*(b[k] for k in keys), strict=True)]
+    wa, _ = load_windows(public)
+    wb, _ = load_windows(shared)
+    np.testing.assert_array_equal(wa, wb)

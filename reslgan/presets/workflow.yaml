@@ -16,9 +16,12 @@ variants: !spec {default: [full, no_recon, with_refine], minItems: 1}
 # training seeds of the headline table (target results/seeds/summary.md; not part of results/eval)
 seeds: !spec {default: [0, 1, 2], minItems: 1, items: {type: integer, minimum: 0}}
 
-source: !choice [cmu, bvh_dir, synthetic]  # cmu | bvh_dir | synthetic
+source: !choice [cmu, public, bvh_dir, synthetic]  # cmu | public (pinned files of public repositories) | bvh_dir | synthetic
 
 download:
+  # source: public: base URL (or local folder) of the files pinned in `files`, at <base>/<owner>/<repo>/<commit>/<path>
+  github_raw: "https://raw.githubusercontent.com"
+  files: ""             # source: public: the pinned table (empty: reslgan/presets/public_mocap.tsv, config/shared.yaml's files)
   # URL template ({subject}, {trial}) or a local mirror folder laid out as {subject:03d}/{trial}.bvh
   source: "https://raw.githubusercontent.com/una-dinosauria/cmu-mocap/master/data/{subject:03d}/{trial}.bvh"
   index_csv: ""         # optional CMU_data.csv (capture rates); built-in table of 60-fps subjects otherwise

@@ -20,6 +20,24 @@ if config["source"] == "cmu":
         script:
             "../scripts/download.py"
 
+elif config["source"] == "public":
+
+    rule download_public:
+        """Fetch the pinned files of public repositories (checksummed, retrying) and write their catalogue."""
+        output:
+            catalog=data_path("catalog.tsv"),
+            rejects=data_path("catalog_rejects.tsv"),
+        params:
+            cfg=config["download"],
+            raw_dir=data_path("raw/public"),
+            styles=config["styles"],
+        log:
+            data_path("logs/download_public.log"),
+        benchmark:
+            data_path("benchmarks/download_public.tsv")
+        script:
+            "../scripts/download_public.py"
+
 elif config["source"] == "bvh_dir":
 
     rule catalog:

@@ -59,12 +59,17 @@ properties:
   source:
     enum:
     - cmu
+    - public
     - bvh_dir
     - synthetic
   download:
     type: object
     additionalProperties: false
     properties:
+      github_raw:
+        type: string
+      files:
+        type: string
       source:
         type: string
       index_csv:

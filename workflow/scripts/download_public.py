@@ -1,0 +1,9 @@
+"""Snakemake script of rule download_public: unpack, then call reslgan.sources.public_catalog."""
+from reslgan.logs import log_to
+from reslgan.sources import public_catalog
+
+with log_to(snakemake.log[0]):  # noqa: F821
+    public_catalog(
+        snakemake.params.cfg, snakemake.params.raw_dir, snakemake.output.catalog,  # noqa: F821
+        snakemake.output.rejects, styles=snakemake.params.styles,  # noqa: F821
+    )
