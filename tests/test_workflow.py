@@ -213,18 +213,18 @@ def test_headline_over_training_seeds(tmp_path: Path) -> None:
 
 
 def test_cmu_source_from_a_local_mirror(tmp_path: Path, shared_mocap: Path) -> None:
-    """The default source kind, with a local mirror folder standing in for the public one."""
+    """The CMU source kind (config/cmu.yaml), with a local mirror folder standing in for the public one."""
     work = workflow_copy(tmp_path)
     overlay = work / "mirror.yaml"
     overlay.write_text(
         f"download:\n  source: {shared_mocap / 'cmu' / 'mb2010'}\n  trials:\n"
         "    - {trial: '12_01', action: walk, style: neutral}\n    - {trial: '13_29', action: other, style: neutral}\n"
     )
-    _snakemake(work, "--until", "prepare", "--configfile", str(overlay))
-    with open(work / "data" / "catalog.tsv") as fh:
+    _snakemake(work, "--until", "prepare", "--configfile", "config/cmu.yaml", str(overlay))
+    with open(work / "data" / "cmu" / "catalog.tsv") as fh:
         rows = list(csv.DictReader(fh, delimiter="\t"))
     assert [(r["clip"], r["fps"]) for r in rows] == [("cmu__12_01", "120"), ("cmu__13_29", "120")]
-    lock = (work / "data" / "raw" / "cmu" / "download.lock").read_text()
+    lock = (work / "data" / "cmu" / "raw" / "cmu" / "download.lock").read_text()
     assert "14b0b93891225d3589c6e495a901d388952ab078776adff6c5d10b09c7416d88" in lock  # 12_01's sha256
 
 
@@ -233,10 +233,10 @@ def test_offline_download_is_one_clear_error(tmp_path: Path) -> None:
     overlay = work / "offline.yaml"
     overlay.write_text("download:\n  source: 'http://127.0.0.1:9/{trial}.bvh'\n  retries: 0\n  timeout_s: 2\n")
     with pytest.raises(AssertionError) as failed:
-        _snakemake(work, "--until", "download", "--configfile", str(overlay))
+        _snakemake(work, "--until", "download", "--configfile", "config/cmu.yaml", str(overlay))
     errors = [line for line in str(failed.value).splitlines() if line.startswith("error: ")]
     assert len(errors) == 1 and "download.source" in errors[0]
-    assert not (work / "data" / "catalog.tsv").exists()
+    assert not (work / "data" / "cmu" / "catalog.tsv").exists()
 
 
 def test_fewshot_target(tmp_path: Path) -> None:
@@ -284,7 +284,7 @@ def test_fewshot_target(tmp_path: Path) -> None:
 
 @pytest.mark.shared
 def test_public_source_from_a_loopback_mirror_builds_the_shared_shards(tmp_path: Path, shared_mocap: Path) -> None:
-    """config/public.yaml fetches every pinned file from a mirror in the public layout (<owner>/<repo>/<commit>/
+    """The default config (config.yaml, source: public) fetches every pinned file from a mirror in the public layout (<owner>/<repo>/<commit>/
     <path>, here a server on 127.0.0.1), each matching its sha256, and builds the same shards as config/shared.yaml
     reading ../shared/mocap: the same clips, styles, actions and splits, the same windows."""
     import functools
@@ -310,7 +310,7 @@ def test_public_source_from_a_loopback_mirror_builds_the_shared_shards(tmp_path:
     thread.start()
     work = workflow_copy(tmp_path)
     try:
-        _snakemake(work, "--until", "shards", "--configfile", "config/public.yaml", "--config",
+        _snakemake(work, "--until", "shards", "--config",
                    f"download={{github_raw: 'http://127.0.0.1:{server.server_address[1]}'}}")  # fmt: skip
     finally:
         server.shutdown()
@@ -322,12 +322,12 @@ def test_public_source_from_a_loopback_mirror_builds_the_shared_shards(tmp_path:
 
     import yaml
 
-    styles = yaml.safe_load((work / "config" / "public.yaml").read_text())["styles"]
+    styles = yaml.safe_load((work / "config.yaml").read_text())["styles"]
     pinned = {r["path"]: r["sha256"] for r in read_table(pinned_table({})) if r["style"] in styles}
-    raw = work / "data" / "public" / "raw" / "public"
+    raw = work / "data" / "raw" / "public"
     fetched = {str(p.relative_to(raw)): hashlib.sha256(p.read_bytes()).hexdigest() for p in raw.rglob("*.bvh")}
     assert fetched == pinned and len(fetched) == 863  # the configured styles' files only, each as pinned
-    public = work / "data" / "public" / "shards" / "index.parquet"
+    public = work / "data" / "shards" / "index.parquet"
     shared = work / "data" / "shared" / "shards" / "index.parquet"
     a, b = load_index(public), load_index(shared)
     keys = ("clip", "style", "action", "subject", "family", "start", "split")

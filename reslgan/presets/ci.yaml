@@ -2,6 +2,7 @@
 # for quality). `snakemake --configfile config/ci.yaml` (config/ci.yaml is a link to this file); its `train` section
 # is also the training preset `ci` (`train: {preset: ci}`, resolve_config({"preset": "ci"})), over default.yaml.
 source: synthetic
+styles: null            # every synthetic style (config.yaml keeps the real data's)
 synthetic:
   clips_per_style: 4
   styles: [neutral, tired, zombie]
