@@ -284,9 +284,10 @@ def test_fewshot_target(tmp_path: Path) -> None:
 
 @pytest.mark.shared
 def test_public_source_from_a_loopback_mirror_builds_the_shared_shards(tmp_path: Path, shared_mocap: Path) -> None:
-    """The default config (config.yaml, source: public) fetches every pinned file from a mirror in the public layout (<owner>/<repo>/<commit>/
-    <path>, here a server on 127.0.0.1), each matching its sha256, and builds the same shards as config/shared.yaml
-    reading ../shared/mocap: the same clips, styles, actions and splits, the same windows."""
+    """The default config (config.yaml, source: public) fetches every pinned file from a mirror in the public
+    layout (<owner>/<repo>/<commit>/<path>, here a server on 127.0.0.1), each matching its sha256, and builds the
+    same shards as config/shared.yaml reading ../shared/mocap: the same clips, styles, actions and splits, the same
+    windows."""
     import functools
     import threading
     from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
