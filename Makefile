@@ -50,9 +50,10 @@ test-slurm: $(STAMP)
 eval: $(STAMP)
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake -j$(JOBS) results/eval
 
-# make release-model: train (if needed) and write the release model of the shared data (results/release/model.npz);
+# make release-model: train (if needed) and write the release model (results/release/model.npz) of RELEASE_CONFIG
+# (default config.yaml: the public files; config/shared.yaml reads the same files from ../shared/mocap);
 # make bundle-model: copy it into the package as the model stylize uses without --model (reslgan/release/model.npz).
-RELEASE_CONFIG ?= config/shared.yaml
+RELEASE_CONFIG ?= config.yaml
 
 release-model: $(STAMP)
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake -j$(JOBS) results/release/model.npz --configfile $(RELEASE_CONFIG)
