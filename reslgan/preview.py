@@ -86,11 +86,16 @@ def preview_targets(path: str | os.PathLike, mp4: bool | None = None) -> list[Pa
 
     Cheap, so callers check a preview path before doing the work the preview is for.
     """
+    import importlib.util
+
     path = Path(path)
     has_ffmpeg = shutil.which("ffmpeg") is not None
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"{path}: preview must end in .gif or .mp4")
+    if importlib.util.find_spec("matplotlib") is None:  # the inference install (numpy only) draws nothing
+        raise ValueError(f"{path}: a preview needs matplotlib, which this install lacks: pip install matplotlib "
+                         "(or pip install 'reslgan[train]'), or leave --preview out")  # fmt: skip
     if suffix == ".mp4" and not has_ffmpeg:
         raise ValueError(f"{path}: writing an MP4 preview needs ffmpeg on PATH (write a .gif instead)")
     targets = [path]

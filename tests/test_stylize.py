@@ -151,6 +151,18 @@ def test_bad_preview_path_fails_before_any_work(tmp_path: Path) -> None:
     assert not list(tmp_path.glob("*.gif"))
 
 
+def test_a_preview_without_matplotlib_says_what_to_install_before_any_work(tmp_path: Path, monkeypatch) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    model = _untrained_model_file(tmp_path / "m.npz", ["old"])
+    with pytest.raises(ValueError, match=r"o\.gif: a preview needs matplotlib, which this install lacks: pip install "
+                                         r"matplotlib"):  # fmt: skip
+        stylize.stylize_file(model, "old", tmp_path / "missing.bvh", tmp_path / "o.bvh", preview=tmp_path / "o.gif")
+    assert not (tmp_path / "o.bvh").exists()
+
+
 def test_broken_bvh_raises_bvherror(tmp_path: Path) -> None:
     model = _untrained_model_file(tmp_path / "m.npz", ["old"])
     broken = tmp_path / "broken.bvh"
