@@ -105,12 +105,11 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     from reslgan import batch, stylize
 
     if args.list_styles:
-        for style in stylize.list_styles(args.model):
+        model = stylize.load_model(args.model)
+        for style in model.styles:
             print(style)
-        if args.model is None:
-            from reslgan.release import release_record
-
-            record = release_record()
+        if args.model is None:  # the bundled model: say what it was trained on and its licence
+            record = model.record.extra.get("release", {})
             print(f"(the bundled model: {record.get('data', {}).get('train_clips', '?')} training clips, commit "
                   f"{str(record.get('commit', '?'))[:12]}; licence: {record.get('licence', 'unknown')})",
                   file=sys.stderr)  # fmt: skip
