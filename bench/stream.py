@@ -1,4 +1,5 @@
-"""Per-tick compute time of streaming stylization (``reslgan.streaming``), one character and a crowd, 1 thread.
+"""Per-tick compute time of streaming stylization (``reslgan.inference.streaming``), one character and a crowd,
+1 thread.
 
 Goals (issue 13, default preset, after 60 warm-up frames): p99 <= 1 ms per frame for one character and
 <= 4 ms per tick for 16 characters streamed together (``CrowdStreamer``), all starting on the same frame (the
@@ -27,8 +28,9 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from stylize import DEFAULT_CLIP, FPS, build_model, load_clip  # noqa: E402  (bench/stylize.py)
 
-from reslgan import features, stylize  # noqa: E402
-from reslgan.streaming import CrowdStreamer  # noqa: E402
+from reslgan import features  # noqa: E402
+from reslgan.inference import stylize  # noqa: E402
+from reslgan.inference.streaming import CrowdStreamer  # noqa: E402
 
 WARMUP = 60
 

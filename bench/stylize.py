@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan import bvh, features, stylize
+from reslgan import bvh, features
+from reslgan.inference import stylize
 from reslgan.kinematics import positions_to_motion
 
 REPO = Path(__file__).resolve().parents[1]

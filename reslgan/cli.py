@@ -102,7 +102,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 
 def _cmd_stylize(args: argparse.Namespace) -> int:
-    from reslgan import batch, stylize
+    from reslgan.inference import batch, stylize
 
     if args.list_styles:
         model = stylize.load_model(args.model)

@@ -117,14 +117,20 @@ def resample(
         raise ValueError(f"frame rates must be positive, got {fps_in} -> {fps_out}")
     if abs(fps_in - fps_out) < 1e-9 * fps_out:
         return quats.copy(), root_positions.copy()
-    pos = _sample_times(n, fps_in, fps_out) * fps_in  # fractional input frame of each output frame
-    i0 = np.minimum(np.floor(pos + 1e-9).astype(np.int64), n - 1)
+    return interpolate(quats, root_positions, _sample_times(n, fps_in, fps_out) * fps_in)
+
+
+def interpolate(quats: np.ndarray, values: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (T, J, 4) by slerp and ``values`` (T, ...) linearly at fractional frames ``at`` (clamped to the
+    clip): a clip sampled at any times, e.g. the frames of another frame rate."""
+    n = quats.shape[0]
+    at = np.clip(np.asarray(at, dtype=np.float64), 0.0, n - 1)
+    i0 = np.minimum(np.floor(at + 1e-9).astype(np.int64), n - 1)
     i1 = np.minimum(i0 + 1, n - 1)
-    alpha = np.clip(pos - i0, 0.0, 1.0)
-    q = slerp(quats[i0], quats[i1], alpha[:, None])
-    a = alpha.reshape(-1, *([1] * (root_positions.ndim - 1)))
-    r = (1.0 - a) * root_positions[i0] + a * root_positions[i1]
-    return q, r
+    alpha = np.clip(at - i0, 0.0, 1.0)
+    q = slerp(quats[i0], quats[i1], alpha.reshape(-1, *([1] * (quats.ndim - 2))))
+    a = alpha.reshape(-1, *([1] * (values.ndim - 1)))
+    return q, (1.0 - a) * values[i0] + a * values[i1]
 
 
 def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:

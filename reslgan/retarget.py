@@ -174,13 +174,27 @@ _R_UP_LEG, _R_LEG, _R_FOOT = (CANONICAL.index(n) for n in ("RightUpLeg", "RightL
 _HEAD = CANONICAL.index("Head")
 
 
+@dataclass(frozen=True, eq=False)
+class SourceRig:
+    """A source clip as ``retarget`` read it, and how: what writing a result back on its rig needs
+    (``reslgan.own_rig``). Source frame k is at time k / ``rate`` s; canonical world = scale * ``up`` @ the
+    source's world; ``root_offset`` is added to the root's position channels to get its position (iClone
+    files that start at CC_Base_Hip: its rest OFFSET; else zero)."""
+
+    motion: Motion
+    joint_map: dict[str, str]  # canonical joint -> source joint or '<joint>/end', in the file's spelling
+    rate: float
+    up: np.ndarray
+    root_offset: np.ndarray
+
+
 @dataclass(frozen=True)
 class Retargeted:
     """A clip on ``CANONICAL``: positions (T, 21, 3) float64 metres at ``fps``.
 
     ``family`` is the source skeleton family (or ``custom`` / ``custom:<file>`` for a joint map);
     ``scale`` is metres per source unit (canonical leg length / source leg length); ``dropped_tpose``:
-    ``load_canonical`` left out the file's T-pose frame 0.
+    ``load_canonical`` left out the file's T-pose frame 0; ``rig``: the source clip and how it was read (``SourceRig``).
     """
 
     positions: np.ndarray
@@ -188,6 +202,7 @@ class Retargeted:
     fps: float
     scale: float
     dropped_tpose: bool = False
+    rig: SourceRig | None = None
 
 
 # ------------------------------------------------------------------------------------- joint maps
@@ -416,15 +431,20 @@ def _sub_skeleton(skeleton: Skeleton, wanted: list[int]) -> tuple[np.ndarray, Sk
     return joints, Skeleton(names, parents, skeleton.offsets[joints], ends)
 
 
-def _up_to_y(target: np.ndarray, origin: str) -> np.ndarray:
-    """For joint maps of unknown skeletons: turn Z-up data to Y-up (head above hips decides)."""
+#: Z up -> Y up: -90 degrees about X, (x, y, z) -> (x, z, -y).
+_Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def _up_axis(target: np.ndarray, origin: str) -> np.ndarray:
+    """For joint maps of unknown skeletons: the rotation (3, 3) that turns the data Y-up (head above hips
+    decides): identity for Y-up data, ``_Z_UP_TO_Y_UP`` for Z-up."""
     up = target[:, _HEAD] - target[:, 0]
     up = np.median(up / np.maximum(np.linalg.norm(up, axis=-1, keepdims=True), 1e-12), axis=0)
     axis = int(np.argmax(np.abs(up)))
     if axis == 1 and up[1] > 0:
-        return target
-    if axis == 2 and up[2] > 0:  # Z up -> Y up: rotate -90 degrees about X, (x, y, z) -> (x, z, -y)
-        return np.stack([target[..., 0], target[..., 2], -target[..., 1]], axis=-1)
+        return np.eye(3)
+    if axis == 2 and up[2] > 0:
+        return _Z_UP_TO_Y_UP
     raise RetargetError(f"{origin}: cannot tell the up axis (median head - hips direction {np.round(up, 2)})")
 
 
@@ -471,9 +491,11 @@ def retarget(
 
     quats = motion.rotations(joints)  # only the joints needed (iClone rigs have 100)
     translations = motion.translations[:, joints]
+    root_offset = np.zeros(3)
     if family in _ROOT_CHANNELS_RELATIVE and any(c.endswith("position") for c in motion.channels[0]):
+        root_offset = src.offsets[0].copy()
         translations = translations.copy()
-        translations[:, 0] += src.offsets[0]
+        translations[:, 0] += root_offset
     quats, translations = resample(quats, translations, nominal_rate(fps_in or motion.fps), fps)
 
     positions, global_q = forward_kinematics(sub, quats, translations)
@@ -482,8 +504,10 @@ def retarget(
     for c, value in enumerate(joint_map.values()):
         if value.endswith(END):
             target[:, c] = ends[int(sub_index[c])]
+    up = np.eye(3)
     if family.startswith("custom"):
-        target = _up_to_y(target, origin)
+        up = _up_axis(target, origin)
+        target = target @ up.T
 
     leg = np.median(
         0.5
@@ -507,7 +531,8 @@ def retarget(
     canon_t = np.broadcast_to(offsets, local.shape[:2] + (3,)).copy()
     canon_t[:, 0] = hips_mid - np.einsum("tab,b->ta", root_rot, hips_mid_rest)
     out, _ = forward_kinematics(CANONICAL, local, canon_t)
-    return Retargeted(out, family, float(fps), float(scale))
+    rig = SourceRig(motion, joint_map, nominal_rate(fps_in or motion.fps), up, root_offset)
+    return Retargeted(out, family, float(fps), float(scale), rig=rig)
 
 
 def load_canonical(

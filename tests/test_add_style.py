@@ -63,7 +63,7 @@ def test_added_style_stylizes_through_every_path(added: tuple[Path, list[Path]],
                                                  tmp_path: Path) -> None:  # fmt: skip
     """CLI (one file and a batch into old and new styles) and the streamer accept the new style."""
     from reslgan.inference.engine import load_trained
-    from reslgan.streaming import CrowdStreamer
+    from reslgan.inference.streaming import CrowdStreamer
 
     path, _ = added
     source = shared_mocap / "cmu/mb2010/12_01.bvh"

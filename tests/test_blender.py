@@ -203,7 +203,7 @@ def test_real_cmu_walk(tmp_path: Path, shared_mocap: Path) -> None:
 @pytest.mark.slow
 def test_real_stylize_output(tmp_path: Path, shared_mocap: Path, tiny_model: Path) -> None:
     """What `reslgan stylize` itself writes: the tiny real model's tired 12_01 (feet fixed)."""
-    from reslgan import stylize
+    from reslgan.inference import stylize
 
     out = tmp_path / "12_01_tired.bvh"
     stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, fix_feet=True)
@@ -226,7 +226,7 @@ absent = {name: importlib.util.find_spec(name) is None for name in ("torch", "sc
 import bpy  # noqa: E402
 
 import reslgan  # noqa: E402
-from reslgan import stylize  # noqa: E402
+from reslgan.inference import stylize  # noqa: E402
 
 stylize.stylize_file(model, style, src, dst)
 loaded = sorted({m.split(".")[0] for m in sys.modules} & {"torch", "scipy", "h5py", "pyarrow", "matplotlib"})

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reslgan import bvh, release, stylize
+from reslgan import bvh, release
 from reslgan.cli import main
+from reslgan.inference import stylize
 from reslgan.models.record import load_adaptable
 
 FPS = 60.0

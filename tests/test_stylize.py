@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 import torch
 
-from reslgan import batch, bvh, features, footfix, stylize
+from reslgan import bvh, features, footfix
 from reslgan.evaluate import metrics
+from reslgan.inference import batch, stylize
 from reslgan.kinematics import motion_positions
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 
@@ -673,8 +674,8 @@ def test_stylize_library_writes_index_and_rejects(tiny_model: Path, shared_mocap
 @pytest.mark.shared
 def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
     """A stream of frames gives the offline stylisation (same R window) frame by frame, latency frames late."""
+    from reslgan.inference.streaming import Streamer
     from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
-    from reslgan.streaming import Streamer
 
     positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
     feats = features.encode(positions, FPS)

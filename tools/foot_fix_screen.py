@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from reslgan import features as feat
-from reslgan import footfix, stylize
+from reslgan import footfix
 from reslgan.evaluate import metrics
 from reslgan.evaluate.select import select_inputs
+from reslgan.inference import stylize
 from reslgan.models import load_trained
 from reslgan.pace import action_group
 from reslgan.shards import load_index

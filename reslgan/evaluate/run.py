@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from reslgan import __version__, baselines, bvh, config, pace, posture, stylize
+from reslgan import __version__, baselines, bvh, config, pace, posture
 from reslgan import features as feat
 from reslgan.atomic import write_text
 from reslgan.clips import Clip
@@ -45,10 +45,11 @@ from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_ref
 from reslgan.evaluate.report import EvaluationSummary, MotionSample, csv_text, summary_markdown, write_report
 from reslgan.evaluate.report import verdict_method as report_method
 from reslgan.evaluate.select import data_counts, real_clips, select_inputs
+from reslgan.inference import stylize
+from reslgan.inference.stylize import StylizedClip
 from reslgan.models import TrainedModel, TrainedRefine, load_refine, load_trained, resolve_device, torch_threads
 from reslgan.pace import action_group
 from reslgan.shards import SPLITS, load_index, load_stats, load_windows
-from reslgan.stylize import StylizedClip
 from reslgan.train import variant_names
 
 BASELINE_METHODS = ("identity", "gram", "offset")

@@ -32,10 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan import features, stylize
+from reslgan import features
 from reslgan.clips import Clip
 from reslgan.evaluate.judges import Judges, load_judges, log_stderr
 from reslgan.evaluate.select import clip_names, select_inputs
+from reslgan.inference import stylize
 from reslgan.inference.engine import TrainedModel, load_trained
 from reslgan.models import torch_threads
 from reslgan.models.record import load_adaptable, load_model_file, save_model

@@ -52,8 +52,8 @@ from torch.func import functional_call
 from tqdm import tqdm
 
 from reslgan import features, losses, retarget
-from reslgan.batch import collect_inputs
 from reslgan.features import N_POSE
+from reslgan.inference.batch import collect_inputs
 from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
 from reslgan.models.record import Adaptation, ModelRecord, load_adaptable, save_model
 from reslgan.pace import action_group, style_paces

@@ -1,9 +1,9 @@
-"""Snakemake script of rule stylize_library: unpack, then call reslgan.batch.stylize_library.
+"""Snakemake script of rule stylize_library: unpack, then call reslgan.inference.batch.stylize_library.
 
 The ``__main__`` guard matters here: the worker processes (spawned) import this file again, and must not
 start the job a second time.
 """
-from reslgan.batch import stylize_library
+from reslgan.inference.batch import stylize_library
 from reslgan.logs import log_to
 
 if __name__ == "__main__":

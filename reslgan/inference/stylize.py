@@ -9,7 +9,7 @@ default; the legs' rotations of that IK are re-solved, ``kinematics.refit_chain`
 evaluation calls it too, so its numbers are those of exactly the motion a user gets in the file;
 ``finish_clip`` is its second half (decoded positions -> exported motion), which the Gram baseline shares.
 ``stylize_files`` = read -> ``stylize_clips`` -> ``export_clip`` for many files, ``stylize_file`` for one,
-``reslgan.batch`` over folders; one frame at a time: ``Streamer`` (``reslgan.streaming``).
+``reslgan.inference.batch`` over folders; one frame at a time: ``Streamer`` (``reslgan.inference.streaming``).
 
 The network's raw output does not have exactly canonical bone lengths (the reconstruction loss only
 pulls it there); IK fixes them by keeping each bone's direction. The report states the raw error (the
@@ -32,7 +32,6 @@ from reslgan.pace import pace_factor, warp
 from reslgan.posture import check_posture, offset_size, performer_posture
 from reslgan.release import resolve_model
 from reslgan.skeleton import CANONICAL
-from reslgan.streaming import Streamer, StreamFrame  # noqa: F401 (frame-by-frame stylization, also reslgan.stylize.*)
 
 if TYPE_CHECKING:
     from reslgan.motion import Motion

@@ -15,10 +15,10 @@ from pathlib import Path
 
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
+from reslgan.inference.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
 from reslgan.pace import pace_factor
 from reslgan.posture import check_posture
 from reslgan.release import resolve_model
-from reslgan.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
 
 #: Inputs per ``stylize_files`` call: enough clips for the batched networks, few enough to keep memory small.
 CHUNK = 16
