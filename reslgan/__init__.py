@@ -1,3 +1,10 @@
-"""reslgan: Res-LGAN (residual LSTM GAN) motion style transfer on CMU motion capture."""
+"""reslgan: Res-LGAN (residual LSTM GAN) motion style transfer on motion capture, torch-free at inference.
+
+``reslgan.stylize(IN, STYLE, OUT)`` stylises a BVH file as ``reslgan stylize`` does (``reslgan.api``).
+"""
 
 __version__ = "0.2.0"
+
+from reslgan.api import load_model, stylize, stylize_motion  # noqa: E402
+
+__all__ = ["__version__", "load_model", "stylize", "stylize_motion"]

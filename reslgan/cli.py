@@ -21,13 +21,19 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     from reslgan import bvh, retarget
 
     motion = bvh.read(args.file)
+    joint_map = None
     try:
-        family = retarget.detect_family(motion.skeleton)
+        family, joint_map = retarget.resolve_skeleton(args.skeleton, motion.skeleton)
+        missing = retarget.missing_joints(motion.skeleton, joint_map)
+        if missing:
+            raise retarget.RetargetError(f"missing {', '.join(missing)}", missing=tuple(missing))
     except retarget.RetargetError as exc:
         hint = "(pass a joint map with --skeleton)"
-        family = f"unknown {hint}"
+        family, joint_map = f"unknown {hint}", None
         if exc.closest:  # a near miss: say which family and which canonical joints were not found
             family = f"unknown, closest {exc.closest}, missing {', '.join(exc.missing)} {hint}"
+        elif exc.missing:
+            family = f"{args.skeleton} lacks {', '.join(exc.missing)} {hint}"
     n_channels = sum(len(c) for c in motion.channels)
     print(f"file:     {args.file}")
     print(f"joints:   {motion.n_joints} ({n_channels} channels, {len(motion.skeleton.end_sites)} end sites)")
@@ -35,7 +41,23 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     print(f"fps:      {motion.fps:g} ({motion.n_frames / motion.fps:.2f} s)")
     print(f"skeleton: {family}")
     print("names:    " + ", ".join(motion.skeleton.names))
+    if joint_map is not None:
+        _print_rig_roles(motion, joint_map)
     return 0
+
+
+def _print_rig_roles(motion, joint_map: dict[str, str]) -> None:
+    """How ``reslgan stylize`` writes a result back on this rig (``own_rig.rig_roles``)."""
+    from reslgan.own_rig import rig_roles
+
+    roles = rig_roles(motion, joint_map)
+    names = motion.skeleton.names
+    print("on its own rig (reslgan stylize's default):")
+    print("  mapped: " + ", ".join(f"{canon}={joint}" for canon, joint in roles.mapped.items()))
+    shared = ", ".join(f"{joint} (turns with {canon})" for joint, canon in roles.shared.items())
+    print(f"  collapsed chains: {shared or 'none'}")
+    print(f"  kept as they are ({len(roles.kept)}): " + (", ".join(roles.kept) or "none"))
+    print(f"  path carried by: {names[roles.mover]}")
 
 
 def _cmd_features(args: argparse.Namespace) -> int:
@@ -124,6 +146,7 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
         report = stylize.stylize_file(
             args.model, styles[0], args.inputs[0], out, skeleton=args.skeleton, fix_feet=args.fix_feet,
             preview=args.preview, fps=args.fps, strength=args.strength, pace=args.pace, posture=args.posture,
+            rig=args.rig,
         )  # fmt: skip
         print(report.summary())
         return 0
@@ -144,7 +167,8 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
 
     result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
                                    fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs,
-                                   strength=args.strength, pace=args.pace, posture=args.posture)  # fmt: skip
+                                   strength=args.strength, pace=args.pace, posture=args.posture,
+                                   rig=args.rig)  # fmt: skip
     seconds = max(result.seconds, 1e-9)
     print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "
           f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.frames / model.fps / seconds:.0f}x "
@@ -220,8 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("inspect", help="print joints, frames, fps and skeleton family of a BVH file",
-                       description="Parse a BVH file and print its joints, frames, fps and detected skeleton family.")
+                       description="Parse a BVH file and print its joints, frames, fps and detected skeleton family, "
+                       "and how a stylized result is written back on its rig: which joints the joint map names, "
+                       "which chains it collapses (their joints turn as one), which joints are kept as they are "
+                       "(fingers, twist bones, props: the input's rotations) and which joint carries the path.")
     p.add_argument("file", help="BVH file")
+    _skeleton_option(p)
     p.set_defaults(func=_cmd_inspect)
 
     p = sub.add_parser("features", help="BVH → 66-value features, canonical positions and contacts (.npz)",
@@ -273,12 +301,16 @@ def build_parser() -> argparse.ArgumentParser:
     _skeleton_option(p)
     p.set_defaults(func=_cmd_judge)
 
+    from reslgan.own_rig import RIGS
     from reslgan.posture import MAX_PERFORMER_OFFSET_M, POSTURE_MODES
 
     p = sub.add_parser("stylize", help="stylize neutral BVH files into target styles",
                        description="Run a trained Res-LGAN model on BVH files the data stages accept (any supported "
-                       "skeleton, any length) and write the stylized motion as BVH on the canonical skeleton. The "
-                       "input's root path, speed and foot contacts are kept. One input and one style: -o OUT.bvh. "
+                       "skeleton, any length) and write the stylized motion as BVH on the input's own rig: its joint "
+                       "names, hierarchy, OFFSETs, CHANNELS and frame time; joints the style does not reach (fingers, "
+                       "twist bones, props) keep the input's rotations (--rig canonical: the canonical 21-joint "
+                       "skeleton instead). The input's root path, speed and foot contacts are kept. One input and one "
+                       "style: -o OUT.bvh. "
                        "Several inputs (files or folders, searched for *.bvh) or styles: -o OUTDIR, files go to "
                        "OUTDIR/<style>/<input name>.bvh; a bad input is reported and skipped, and the exit status is "
                        "2 at the end if any failed.")
@@ -291,7 +323,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
     p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
     _skeleton_option(p)
-    p.add_argument("--fps", type=float, default=None, help="output frame rate (default: the model's)")
+    p.add_argument("--rig", choices=RIGS, default="own",
+                   help="what the output is written on: 'own' (default) the input's skeleton, 'canonical' the "
+                        "canonical 21-joint skeleton the model works on (reslgan inspect FILE shows how a rig maps)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="output frame rate (default: the input's on its own rig, the model's with --rig canonical)")
     p.add_argument("--preview", help="write a side-by-side GIF (input | output); one input and one style only")
     p.add_argument("--pace", default="keep", metavar="keep|style|X",
                    help="timing: keep the input's (default: its velocities are kept), 'style' to play the whole clip "

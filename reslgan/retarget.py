@@ -208,7 +208,7 @@ class Retargeted:
 # ------------------------------------------------------------------------------------- joint maps
 
 
-def _missing(skeleton: Skeleton, joint_map: dict[str, str]) -> list[str]:
+def missing_joints(skeleton: Skeleton, joint_map: dict[str, str]) -> list[str]:
     """Canonical joints whose mapped source joint (or End Site) the skeleton lacks."""
     names = set(skeleton.names)
     out = []
@@ -470,7 +470,7 @@ def retarget(
         family, joint_map = resolve_skeleton(skeleton, motion.skeleton)
     except RetargetError as exc:
         raise RetargetError(f"{origin}: {exc}", exc.missing, exc.closest) from None
-    missing = _missing(motion.skeleton, joint_map)
+    missing = missing_joints(motion.skeleton, joint_map)
     if missing:
         if family in FAMILIES:
             wanted = _wanted(family, missing)
@@ -535,23 +535,30 @@ def retarget(
     return Retargeted(out, family, float(fps), float(scale), rig=rig)
 
 
+def canonical_clip(
+    motion: Motion, skeleton: str | os.PathLike | dict = "auto", fps: float = 60.0, fps_in: float | None = None,
+) -> Retargeted:  # fmt: skip
+    """A clip on the canonical skeleton at ``fps``: drop a T-pose frame 0, retarget; fewer than two frames after
+    resampling is a RetargetError naming the clip's source."""
+    from dataclasses import replace
+
+    cleaned = drop_tpose_frame(motion)
+    result = retarget(cleaned, skeleton=skeleton, fps=fps, fps_in=fps_in)
+    if len(result.positions) < 2:
+        raise RetargetError(f"{motion.source or '<motion>'}: only {len(result.positions)} frame(s) at {fps:g} fps; "
+                            "need at least 2")  # fmt: skip
+    return replace(result, dropped_tpose=cleaned.n_frames != motion.n_frames)
+
+
 def load_canonical(
     path: str | os.PathLike, skeleton: str | os.PathLike | dict = "auto", fps: float = 60.0,
     fps_in: float | None = None,
 ) -> Retargeted:  # fmt: skip
-    """A BVH file on the canonical skeleton at ``fps``: read, drop a T-pose frame 0, retarget.
+    """A BVH file on the canonical skeleton at ``fps``: read, then ``canonical_clip``.
 
     The one way a file becomes canonical positions, for the data stage, ``reslgan features`` and
-    ``reslgan stylize``. Raises BVHError (unreadable file, with path:line) or RetargetError; fewer than two
-    frames after resampling is a RetargetError naming the file.
+    ``reslgan stylize``. Raises BVHError (unreadable file, with path:line) or RetargetError.
     """
-    from dataclasses import replace
-
     from reslgan import bvh
 
-    motion = bvh.read(path)
-    cleaned = drop_tpose_frame(motion)
-    result = retarget(cleaned, skeleton=skeleton, fps=fps, fps_in=fps_in)
-    if len(result.positions) < 2:
-        raise RetargetError(f"{path}: only {len(result.positions)} frame(s) at {fps:g} fps; need at least 2")
-    return replace(result, dropped_tpose=cleaned.n_frames != motion.n_frames)
+    return canonical_clip(bvh.read(path), skeleton, fps, fps_in)

@@ -98,7 +98,7 @@ def test_stylize_cli_on_real_file(tmp_path: Path, shared_mocap: Path, tiny_model
     assert proc.returncode == 0 and proc.stdout.split() == ["old", "tired"]
     out = tmp_path / "tired.bvh"
     proc = _run("stylize", "--model", str(tiny_model), "--style", "tired", str(shared_mocap / TWELVE_01),
-                "-o", str(out), "--preview", str(tmp_path / "p.gif"))  # fmt: skip
+                "-o", str(out), "--preview", str(tmp_path / "p.gif"), "--rig", "canonical")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     motion = bvh.read(out)
     assert motion.n_frames == 262 and motion.skeleton.names == CANONICAL.names

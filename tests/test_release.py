@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reslgan import bvh, release
+from reslgan import release
 from reslgan.cli import main
 from reslgan.inference import stylize
 from reslgan.models.record import load_adaptable
+from reslgan.retarget import load_canonical
 
 FPS = 60.0
 
@@ -37,15 +38,14 @@ def test_every_bundled_style_stylizes_a_real_walk_and_keeps_its_path(shared_moca
     from reslgan.evaluate import metrics
 
     walk = shared_mocap / "styled/bandai2/dataset-2_walk-turn-left_normal_008.bvh"
-    positions = stylize.read_input(walk, FPS)[0].positions
+    target = stylize.read_input(walk, FPS)[0]
+    positions = target.positions
     model = stylize.load_model()
     for style in model.styles:
         out = tmp_path / f"{style}.bvh"
-        report = stylize.stylize_file(None, style, walk, out)
-        assert report.frames == len(positions)
-        from reslgan.kinematics import motion_positions
-
-        got = motion_positions(bvh.read(out))
+        report = stylize.stylize_file(None, style, walk, out)  # on the walk's own Bandai rig, at its 30 fps
+        assert report.frames == target.rig.motion.n_frames
+        got = load_canonical(out, "auto", FPS).positions
         end = metrics.trajectory_errors(positions, got, FPS)[1]
         assert end < 1e-3, (style, end)  # the path is the input's (the file's 6 decimals)
         assert report.contacts_kept >= 0.9, (style, report.contacts_kept)

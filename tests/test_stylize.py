@@ -46,7 +46,7 @@ def test_stylize_file_writes_canonical_bvh(tiny_model: Path, shared_mocap: Path,
     model = stylize.load_model(tiny_model)
     src = shared_mocap / relpath
     out = tmp_path / "out" / "styled.bvh"
-    report = stylize.stylize_file(tiny_model, "tired", src, out, fix_feet=True, model=model)
+    report = stylize.stylize_file(tiny_model, "tired", src, out, fix_feet=True, model=model, rig="canonical")
 
     target, dropped = stylize.read_input(src, FPS)
     assert dropped == relpath.startswith("cmu/")  # Hahne's CMU release has a T-pose frame 0, Bandai has none
@@ -99,7 +99,8 @@ def test_preview_gif(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> No
                                   preview=tmp_path / "o.gif")  # fmt: skip
     assert report.previews[0] == str(tmp_path / "o.gif")
     with Image.open(tmp_path / "o.gif") as gif:
-        assert gif.n_frames == int(np.ceil(report.frames / 4))  # 60 fps shown at 15 fps
+        shown = len(stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions)  # the canonical clip at 60 fps
+        assert gif.n_frames == int(np.ceil(shown / 4))  # 60 fps shown at 15 fps
         assert gif.size[0] > gif.size[1] > 200
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files left
 
@@ -606,12 +607,19 @@ def test_cli_output_is_what_evaluation_measures(tiny_model: Path, shared_mocap: 
 
     src = shared_mocap / CMU_WALK
     out = tmp_path / "cli.bvh"
-    assert main(["stylize", str(src), "--model", str(tiny_model), "--style", "tired", "-o", str(out)]) == 0
+    own = tmp_path / "own.bvh"
+    assert main(["stylize", str(src), "--model", str(tiny_model), "--style", "tired", "-o", str(out), "--rig",
+                 "canonical"]) == 0  # fmt: skip
+    assert main(["stylize", str(src), "--model", str(tiny_model), "--style", "tired", "-o", str(own)]) == 0
     clip = dataset.prepare_clip({"clip": "c", "path": str(src), "action": "walk", "style": "neutral"}, FPS)
     evaluated = stylize.stylize_clip(stylize.load_model(tiny_model), clip.positions, FPS, "tired").final
     from_file = motion_positions(bvh.read(out))
     # the clip store keeps float32 positions and the BVH 6 decimals of degrees: equal to a tenth of a millimetre
     assert from_file.shape == evaluated.shape and np.abs(from_file - evaluated).max() < 1e-4
+    # on the input's own rig (120 fps, CMU MB-2010), read back onto the canonical skeleton: the same motion
+    from reslgan.retarget import load_canonical
+
+    assert np.abs(load_canonical(own, "auto", FPS).positions - evaluated).max() < 1e-4
 
 
 @pytest.mark.shared

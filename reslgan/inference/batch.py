@@ -16,6 +16,7 @@ from pathlib import Path
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.output import check_strength
 from reslgan.inference.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
+from reslgan.own_rig import check_rig
 from reslgan.pace import pace_factor
 from reslgan.posture import check_posture
 from reslgan.release import resolve_model
@@ -69,11 +70,11 @@ def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[t
 
 def _stylize_chunk(
     model: TrainedModel, jobs: list[FileJob], skeleton: str | os.PathLike, fps: float | None, fix_feet: bool,
-    strength: float, pace: str | float, posture: str,
+    strength: float, pace: str | float, posture: str, rig: str,
 ) -> tuple[list[StylizeReport], list[tuple[str, str]]]:  # fmt: skip
     """``stylize_files`` of a chunk of inputs: the reports, and (input, one-line message) per failed input."""
     done, failed = stylize_files(model, jobs, skeleton=skeleton, fps=fps, fix_feet=fix_feet, strength=strength,
-                                 pace=pace, posture=posture)  # fmt: skip
+                                 pace=pace, posture=posture, rig=rig)  # fmt: skip
     messages = []
     for path, exc in failed:
         message = " ".join(str(exc).split())
@@ -109,6 +110,7 @@ def stylize_batch(
     strength: float = 1.0,
     pace: str | float = "keep",
     posture: str = "drop",
+    rig: str = "own",
 ) -> BatchResult:
     """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
 
@@ -119,7 +121,8 @@ def stylize_batch(
     usual ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
     BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
     ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
-    half-written output. Unknown styles and a strength outside [0, 2] fail before any work.
+    half-written output. Unknown styles and a strength outside [0, 2] fail before any work. ``rig``: write on each
+    input's own rig (default) or the canonical skeleton (``stylize_file``).
     """
     t_start = time.perf_counter()
     model_path = None if isinstance(model, TrainedModel) else resolve_model(model)
@@ -130,6 +133,7 @@ def stylize_batch(
     for style in styles:
         pace_factor(pace, style, loaded.paces)
     check_posture(posture)
+    check_rig(rig)
     files, bad = collect_inputs(list(inputs))
     result = BatchResult(failed=list(bad))
     for item in bad:
@@ -138,7 +142,7 @@ def stylize_batch(
     targets = output_paths(files, styles, Path(out_dir))
     jobs_ = [FileJob(path, {s: targets[(path, s)] for s in styles}) for path in files]
     chunk = max(1, min(CHUNK, -(-len(jobs_) // max(1, int(jobs)))))  # every worker gets work
-    tasks = [(jobs_[k : k + chunk], skeleton, fps, fix_feet, strength, pace, posture)
+    tasks = [(jobs_[k : k + chunk], skeleton, fps, fix_feet, strength, pace, posture, rig)
              for k in range(0, len(jobs_), chunk)]  # fmt: skip
     bar = _progress(len(files) * len(styles), progress)
 
@@ -203,6 +207,7 @@ def stylize_library(
     on_bad_input: str = "skip",
     progress: bool = True,
     jobs: int = 1,
+    rig: str = "own",
 ) -> BatchResult:
     """The workflow's batch stylization: ``stylize_batch`` into ``out_dir``, plus ``index.tsv`` (one row per
     written file) and ``rejects.tsv`` (file, stage, reason). ``styles`` None: every style of the model.
@@ -222,7 +227,7 @@ def stylize_library(
             raise ValueError(f"stylize failed (on_bad_input: fail): {message}")
 
     result = stylize_batch(model_path, list(styles or model.styles), inputs, out, skeleton=skeleton,
-                           fix_feet=fix_feet, progress=progress, on_error=fail_fast, jobs=jobs)  # fmt: skip
+                           fix_feet=fix_feet, progress=progress, on_error=fail_fast, jobs=jobs, rig=rig)  # fmt: skip
     rows = [{k: getattr(r, k) for k in LIBRARY_FIELDS} for r in result.reports]
     write_tsv(out / "index.tsv", rows, LIBRARY_FIELDS)
     write_tsv(out / "rejects.tsv", [{"file": f, "stage": "stylize", "reason": m} for f, m in result.failed],

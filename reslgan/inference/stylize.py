@@ -4,11 +4,13 @@ The path is the data stage's path run forwards and then backwards: read any supp
 CMU T-pose frame, retarget onto the canonical skeleton at the model's frame rate, encode, G (+ R)
 on the features (``reslgan.inference``: numpy, no torch), decode from the input's own start position and
 heading, project onto the canonical skeleton once (IK), pin the feet where the input had them planted (on by
-default; the legs' rotations of that IK are re-solved, ``kinematics.refit_chain``) and write BVH.
+default; the legs' rotations of that IK are re-solved, ``kinematics.refit_chain``) and write BVH: on the
+input's own rig by default (``reslgan.own_rig``: its joints, OFFSETs, CHANNELS and frame time), or on the
+canonical skeleton (``rig="canonical"``).
 ``stylize_clips`` is that path for canonical positions (many clips through the networks together), and the
 evaluation calls it too, so its numbers are those of exactly the motion a user gets in the file;
 ``finish_clip`` is its second half (decoded positions -> exported motion), which the Gram baseline shares.
-``stylize_files`` = read -> ``stylize_clips`` -> ``export_clip`` for many files, ``stylize_file`` for one,
+``stylize_files`` = read -> ``stylize_clips`` -> ``output_motion`` -> BVH for many files, ``stylize_file`` for one,
 ``reslgan.inference.batch`` over folders; one frame at a time: ``Streamer`` (``reslgan.inference.streaming``).
 
 The network's raw output does not have exactly canonical bone lengths (the reconstruction loss only
@@ -46,6 +48,8 @@ class StylizeReport:
     output: str
     style: str
     family: str
+    rig: str  # what the file is written on: "own" (the input's skeleton) or "canonical"
+    joints: int
     frames: int
     fps: float
     seconds: float
@@ -63,8 +67,10 @@ class StylizeReport:
         lines = [
             f"{self.output}: {self.frames} frames at {self.fps:g} fps, style {self.style!r} "
             f"(input {self.input}, skeleton {self.family}{', T-pose frame 0 dropped' if self.dropped_tpose else ''})",
+            f"  written on {'the input' + chr(39) + 's own rig' if self.rig == 'own' else 'the canonical skeleton'} "
+            f"({self.joints} joints{'; --rig canonical: the canonical 21' if self.rig == 'own' else ''})",
             f"  took {self.seconds:.2f} s; bone-length error of the network's output "
-            f"{self.raw_bone_error_m * 1000:.2f} mm (exported: canonical bones exactly)",
+            f"{self.raw_bone_error_m * 1000:.2f} mm (exported: the skeleton's bones exactly)",
             f"  foot skating ratio: input {self.skating_input:.3f}, output {self.skating_before:.3f}"
             + (f", after the foot fix {self.skating_after:.3f}" if self.skating_after is not None else
                " (foot fix off)"),
@@ -92,6 +98,7 @@ class StylizedClip:
     contacts: np.ndarray | None = None  # (T, 4) foot contacts of the input, when the feet were fixed
     before_fix: np.ndarray | None = None  # raw on the canonical skeleton before the foot fix (when fixed)
     dropped_posture: np.ndarray | None = None  # (63,) the input performer's posture taken off before G (or None)
+    pace_factor: float = 1.0  # the clip was played at this speed (``--pace``): input and output are warped alike
     _final: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -235,8 +242,8 @@ def stylize_clips(
     raws = [warp(r, factor) for r, factor in zip(raws, factors, strict=True)]
     done = [finish_clip(p, r, fps, fix_feet=fix_feet, dropped=None if o is None else strength * o)
             for p, r, o in zip(clips, raws, offsets, strict=True)]  # fmt: skip
-    for clip, o in zip(done, offsets, strict=True):
-        clip.dropped_posture = o
+    for clip, o, factor in zip(done, offsets, factors, strict=True):
+        clip.dropped_posture, clip.pace_factor = o, factor
     return done
 
 
@@ -288,30 +295,37 @@ def read_input(
     return result, result.dropped_tpose
 
 
-def export_clip(clip: StylizedClip, model_fps: float, out_fps: float | None, out_bvh: Path, source: str) -> Motion:
-    """Write the final motion of ``clip`` to ``out_bvh`` (atomically), resampled to ``out_fps``; returns it."""
-    from reslgan import bvh
+def output_motion(clip: StylizedClip, model_fps: float, target: Retargeted, *, rig: str = "own",
+                  out_fps: float | None = None) -> Motion:  # fmt: skip
+    """The final motion of ``clip`` as a clip to write: on the rig of ``target`` (the input it was made from)
+    at the input's frame time (``rig="own"``), or on the canonical skeleton (Euler ZYX) at the model's rate;
+    ``out_fps`` resamples either."""
     from reslgan.kinematics import resample
     from reslgan.motion import from_quaternions
+    from reslgan.own_rig import check_rig, on_own_rig
 
+    source = target.rig.motion.source if target.rig is not None else ""
+    if check_rig(rig) == "own":
+        return on_own_rig(target, clip.quats, clip.root, clip.input, model_fps, factor=clip.pace_factor,
+                          out_fps=out_fps)  # fmt: skip
     motion = clip.motion(model_fps, source=source)
     out_fps = float(out_fps or model_fps)
     if abs(out_fps - model_fps) > 1e-6 * out_fps:
         quats, root = resample(clip.quats, clip.root, model_fps, out_fps)
         motion = from_quaternions(CANONICAL, quats, root, out_fps, order="ZYX", source=source)
-    out_bvh.parent.mkdir(parents=True, exist_ok=True)
-    bvh.write(motion, out_bvh)
     return motion
+
 
 
 def clip_report(
     clip: StylizedClip, motion: Motion, target: Retargeted, dropped: bool, style: str, in_bvh: Path, out_bvh: Path,
-    model_fps: float, fix_feet: bool, seconds: float, previews: list[str],
+    model_fps: float, fix_feet: bool, seconds: float, previews: list[str], rig: str = "own",
 ) -> StylizeReport:  # fmt: skip
     from reslgan import features
 
     return StylizeReport(
-        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, frames=motion.n_frames,
+        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, rig=rig, joints=motion.n_joints,
+        frames=motion.n_frames,
         fps=float(motion.fps), seconds=seconds, raw_bone_error_m=bone_length_error(clip.raw),
         skating_input=features.skating(clip.input, model_fps)[0],
         skating_before=features.skating(clip.projected, model_fps)[0],
@@ -332,14 +346,17 @@ class FileJob:
 def stylize_files(
     model: TrainedModel, jobs: list[FileJob], *, skeleton: str | os.PathLike = "auto", fps: float | None = None,
     fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0, pace: str | float = "keep",
-    posture: str = "drop",
+    posture: str = "drop", rig: str = "own",
 ) -> tuple[list[tuple[StylizedClip, StylizeReport]], list[tuple[Path, Exception]]]:  # fmt: skip
-    """read -> ``stylize_clips`` -> ``export_clip`` for many inputs, each into its styles, the networks running on
-    all of them at once. Returns (clip, report) per written file and (input, error) per input that failed (an
+    """read -> ``stylize_clips`` -> ``output_motion`` -> BVH for many inputs, each into its styles, the networks
+    running on all of them at once. Returns (clip, report) per written file and (input, error) per input that failed (an
     unreadable BVH, an unknown skeleton, a clip too short): one bad input never stops the others."""
+    from reslgan import bvh
     from reslgan.bvh import BVHError
+    from reslgan.own_rig import check_rig
     from reslgan.retarget import RetargetError
 
+    check_rig(rig)
     expected = (BVHError, RetargetError, ValueError, OSError)
     failed: list[tuple[Path, Exception]] = []
     read: list[tuple[FileJob, Retargeted, bool, float]] = []
@@ -366,14 +383,16 @@ def stylize_files(
         t1 = time.perf_counter()
         out = job.outputs[style]
         try:
-            motion = export_clip(clip, model.fps, fps, out, str(job.input))
+            motion = output_motion(clip, model.fps, target, rig=rig, out_fps=fps)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            bvh.write(motion, out)
         except expected as exc:
             failed.append((job.input, exc))
             bad.add(k)
             continue
         seconds = time.perf_counter() - t1 + share + t_read / len(job.outputs)
         done.append((clip, clip_report(clip, motion, target, dropped, style, job.input, out, model.fps, fix_feet,
-                                       seconds, [])))  # fmt: skip
+                                       seconds, [], rig)))  # fmt: skip
     return done, failed
 
 
@@ -392,11 +411,14 @@ def stylize_file(
     strength: float = 1.0,
     pace: str | float = "keep",
     posture: str = "drop",
+    rig: str = "own",
 ) -> StylizeReport:
-    """Stylise one BVH file into ``out_bvh`` (canonical 21-joint skeleton, Euler ZYX, written atomically).
+    """Stylise one BVH file into ``out_bvh`` (written atomically): on the input's own rig (``rig="own"``,
+    default: its joints, OFFSETs, CHANNELS and frame time) or the canonical 21-joint skeleton (Euler ZYX).
 
     skeleton: 'auto', a family name or a joint-map YAML (as in the data stage). fps: the output's frame
-    rate (default the model's; the model itself always runs at its training rate). fps_in: the input's
+    rate (default the input's on its own rig, the model's on the canonical one; the model itself always runs at
+    its training rate). fps_in: the input's
     true capture rate when its Frame Time is wrong (CMU trials captured at 60 fps whose BVH says 120).
     fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
     GIF (input | output). ``model_path`` None: the bundled model. ``model``: an already loaded model (then
@@ -411,6 +433,9 @@ def stylize_file(
     check_strength(strength)
     pace_factor(pace, style, model.paces)
     check_posture(posture)
+    from reslgan.own_rig import check_rig
+
+    check_rig(rig)
     if preview is not None:
         from reslgan.preview import preview_targets
 
@@ -418,7 +443,7 @@ def stylize_file(
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
     done, failed = stylize_files(model, [FileJob(in_bvh, {style: out_bvh})], skeleton=skeleton, fps=fps,
                                  fps_in=fps_in, fix_feet=fix_feet, strength=strength, pace=pace,
-                                 posture=posture)  # fmt: skip
+                                 posture=posture, rig=rig)  # fmt: skip
     if failed:
         raise failed[0][1]
     clip, report = done[0]
@@ -429,3 +454,20 @@ def stylize_file(
         report.previews = [str(p) for p in written]
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def stylize_motion(
+    model: TrainedModel, motion: Motion, style: str, *, skeleton: str | os.PathLike = "auto",
+    fps: float | None = None, fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0,
+    pace: str | float = "keep", posture: str = "drop", rig: str = "own",
+) -> tuple[Motion, StylizedClip]:  # fmt: skip
+    """``stylize_file`` for a clip already in memory (a tool that holds a ``Motion``, e.g. read from a scene):
+    the stylised clip, on its own rig or the canonical one as ``rig`` says, and every stage of it on the
+    canonical skeleton. Same options, defaults and errors as ``stylize_file``."""
+    from reslgan.retarget import canonical_clip
+
+    check_style(model, style)
+    target = canonical_clip(motion, skeleton, model.fps, fps_in)
+    clip = stylize_clips(model, [_check_clip(target.positions, model.fps, model.fps)], model.fps, [style],
+                         fix_feet=fix_feet, strength=strength, pace=pace, posture=posture)[0]  # fmt: skip
+    return output_motion(clip, model.fps, target, rig=rig, out_fps=fps), clip

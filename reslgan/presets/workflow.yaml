@@ -138,3 +138,4 @@ stylize:
   model: !spec {default: null, type: ["null", string]}  # a model file to use instead (e.g. one `reslgan add-style` wrote); null: results/models/gan_<variant>.npz
   skeleton: auto
   fix_feet: true
+  rig: !choice [own, canonical]  # write each output on its input's own rig (default) or the canonical 21 joints

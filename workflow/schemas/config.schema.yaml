@@ -571,6 +571,10 @@ properties:
         type: string
       fix_feet:
         type: boolean
+      rig:
+        enum:
+        - own
+        - canonical
 required:
 - seed
 - data_dir

@@ -11,6 +11,6 @@ if __name__ == "__main__":
     with log_to(snakemake.log[0]):  # noqa: F821
         stylize_library(
             snakemake.input.model, list(snakemake.input.inputs), snakemake.output[0],  # noqa: F821
-            styles=cfg["styles"], skeleton=cfg["skeleton"], fix_feet=cfg["fix_feet"],
+            styles=cfg["styles"], skeleton=cfg["skeleton"], fix_feet=cfg["fix_feet"], rig=cfg["rig"],
             on_bad_input=snakemake.params.on_bad_input, jobs=snakemake.threads,  # noqa: F821
         )
