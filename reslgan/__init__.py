@@ -3,7 +3,7 @@
 ``reslgan.stylize(IN, STYLE, OUT)`` stylises a BVH file as ``reslgan stylize`` does (``reslgan.api``).
 """
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 from reslgan.api import load_model, stylize, stylize_motion  # noqa: E402
 

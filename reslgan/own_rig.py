@@ -31,14 +31,18 @@ the input's own Euler values. Joint names, order, OFFSETs and CHANNELS are the i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from reslgan.kinematics import forward_kinematics, interpolate, inverse_kinematics
 from reslgan.motion import Motion
-from reslgan.retarget import END, Retargeted, RetargetError
+from reslgan.retarget import END, Retargeted, RetargetError, SourceRig
 from reslgan.rotations import matrix_to_quat, quat_inverse, quat_multiply, quat_to_euler, quat_to_matrix
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
+
+if TYPE_CHECKING:
+    from reslgan.inference.streaming import StreamFrame
 
 RIGS = ("own", "canonical")  # what --rig takes: the input's own skeleton (default) or the canonical 21 joints
 
@@ -120,33 +124,64 @@ def on_own_rig(
     read from, given the canonical input it was made from (T, 21, 3: ``target.positions`` as played, i.e.
     time-warped by ``factor`` for ``--pace``). ``out_fps``: the output's frame rate (default the input's frame
     time)."""
-    if target.rig is None:
-        raise ValueError("this clip was not read from a BVH rig (no source motion to write back onto)")
-    source, up = target.rig.motion, target.rig.up
-    roles = rig_roles(source, target.rig.joint_map)
-    rate = float(out_fps or target.rig.rate)
-    header_fps = float(out_fps or source.fps)
-    duration = (len(quats) - 1) / fps
+    rig = _rig_of(target)
+    source = rig.motion
+    rate = float(out_fps or rig.rate)
     same_frames = factor == 1.0 and out_fps is None
-    n = source.n_frames if same_frames else int(np.floor(duration * rate + 1e-6)) + 1
+    n = source.n_frames if same_frames else int(np.floor((len(quats) - 1) / fps * rate + 1e-6)) + 1
     times = np.arange(n) / rate
     if same_frames:
-        src_quats, src_trans = source.rotations(), source.translations.copy()
+        src_quats, src_trans = source.rotations(), source.translations
     else:  # the input's pose at the time each output frame shows (warped by the pace)
-        src_quats, src_trans = interpolate(source.rotations(), source.translations,
-                                           times * factor * target.rig.rate)  # fmt: skip
+        src_quats, src_trans = interpolate(source.rotations(), source.translations, times * factor * rig.rate)
+    change, out_positions = _changes(quats, root, canonical_input)
+    change, out_positions = interpolate(change, out_positions, times * fps)  # at the output's frames
+    local, translations, driven = _transfer(target, src_quats, src_trans, change, out_positions)
+    if same_frames:  # the kept joints hold the input's own Euler values, exactly
+        return _as_motion(source, local, translations, float(source.fps), np.array(source.euler), driven)
+    return _as_motion(source, local, translations, float(out_fps or source.fps))
 
-    out_pos, out_global = _global_quats(np.asarray(quats, np.float64), np.asarray(root, np.float64))
+
+def stream_on_own_rig(target: Retargeted, frames: list[StreamFrame], fps: float) -> Motion:
+    """Streamed frames (``reslgan.inference.streaming``, of ``target.positions`` pushed at the model's ``fps``) on
+    the rig ``target`` was read from: a clip of those frames, at the model's rate, each as ``on_own_rig`` writes
+    it (a game loop takes its Euler angles and translations frame by frame)."""
+    rig = _rig_of(target)
+    index = np.array([f.index for f in frames], dtype=np.int64)
+    quats = np.stack([f.quats for f in frames])
+    root = np.stack([f.root for f in frames])
+    src_quats, src_trans = interpolate(rig.motion.rotations(), rig.motion.translations, index / fps * rig.rate)
+    change, out_positions = _changes(quats, root, target.positions[index])
+    local, translations, _ = _transfer(target, src_quats, src_trans, change, out_positions)
+    return _as_motion(rig.motion, local, translations, fps)
+
+
+def _rig_of(target: Retargeted) -> SourceRig:
+    if target.rig is None:
+        raise ValueError("this clip was not read from a BVH rig (no source motion to write back onto)")
+    return target.rig
+
+
+def _changes(quats: np.ndarray, root: np.ndarray, canonical_input: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame, each canonical joint's world rotation change from the input (both through the one IK) (T, 21, 4),
+    and the output's canonical positions (T, 21, 3)."""
+    out_positions, out_global = _global_quats(np.asarray(quats, np.float64), np.asarray(root, np.float64))
     in_quats, in_root = inverse_kinematics(np.asarray(canonical_input, np.float64))
-    _, in_global = _global_quats(in_quats, in_root)
-    at = times * fps  # model frame of each output frame
-    change = quat_multiply(out_global, quat_inverse(in_global))  # world rotation change per canonical joint
-    change, out_at = interpolate(change, out_pos, at)
-    to_rig = matrix_to_quat(up.T)[None, None]  # canonical world -> the rig's (Y up -> the rig's up axis)
+    in_global = _global_quats(in_quats, in_root)[1]
+    return quat_multiply(out_global, quat_inverse(in_global)), out_positions
+
+
+def _transfer(target: Retargeted, src_quats: np.ndarray, src_trans: np.ndarray, change: np.ndarray,
+              out_positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The rig's local rotations (T, J, 4) and translations (T, J, 3) for its input frames ``src_quats`` /
+    ``src_trans``, given the canonical world rotation changes and output positions at the same frames; and
+    which joints were driven (J,) (the others keep their local rotations)."""
+    rig = target.rig
+    roles = rig_roles(rig.motion, rig.joint_map)
+    to_rig = matrix_to_quat(rig.up.T)[None, None]  # canonical world -> the rig's (Y up -> the rig's up axis)
     change = quat_multiply(quat_multiply(to_rig, change), quat_inverse(to_rig))
     change = change * np.where(change[..., 3:] < 0, -1.0, 1.0)
-
-    skeleton = source.skeleton
+    skeleton = rig.motion.skeleton
     src_global = forward_kinematics(skeleton, src_quats, src_trans)[1]  # rotations: the root's offset is no matter
     new_global = np.empty_like(src_global)
     for j in range(len(skeleton)):
@@ -165,24 +200,27 @@ def on_own_rig(
         local[:, 0] = new_global[:, 0]
 
     # the path: the hip joints' midpoint where the canonical output has it, in the rig's units and axes
-    src_trans[:, 0] += target.rig.root_offset  # its position channels -> its position, as retarget read them
-    positions, _ = forward_kinematics(skeleton, local, src_trans)
-    src_trans[:, 0] -= target.rig.root_offset
-    hips_at = 0.5 * (out_at[:, _HIP_JOINTS[0]] + out_at[:, _HIP_JOINTS[1]]) @ up / target.scale
+    translations = np.array(src_trans)
+    translations[:, 0] += rig.root_offset  # its position channels -> its position, as retarget read them
+    positions, _ = forward_kinematics(skeleton, local, translations)
+    translations[:, 0] -= rig.root_offset
+    hips_at = 0.5 * (out_positions[:, _HIP_JOINTS[0]] + out_positions[:, _HIP_JOINTS[1]]) @ rig.up / target.scale
     shift = hips_at - 0.5 * (positions[:, roles.hips[0]] + positions[:, roles.hips[1]])
     mover_parent = int(skeleton.parents[roles.mover])
     if mover_parent >= 0:
         shift = np.einsum("tba,tb->ta", quat_to_matrix(new_global[:, mover_parent]), shift)  # into its frame
-    src_trans[:, roles.mover] += shift
+    translations[:, roles.mover] += shift
+    return local, translations, driven
 
-    euler = np.array(source.euler) if same_frames else np.zeros((n, len(skeleton), 3))
+
+def _as_motion(source: Motion, local: np.ndarray, translations: np.ndarray, fps: float,
+               euler: np.ndarray | None = None, driven: np.ndarray | None = None) -> Motion:  # fmt: skip
+    """A clip on ``source``'s rig, Euler angles in each joint's own order; given the input's own ``euler`` on the
+    same frames, only the ``driven`` joints' angles are converted and the others keep the input's values."""
+    out = np.zeros((len(local), len(source.skeleton), 3)) if euler is None else euler
     for order in set(source.rotation_orders):
-        cols = [j for j, o in enumerate(source.rotation_orders) if o == order and (driven[j] or not same_frames)]
+        cols = [j for j, o in enumerate(source.rotation_orders) if o == order and (driven is None or driven[j])]
         if cols:
-            euler[:, cols] = quat_to_euler(local[:, cols], order)
-    return Motion(skeleton, source.channels, source.rotation_orders, euler, src_trans, header_fps,
-                  source.source, dict(source.meta))  # fmt: skip
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+            out[:, cols] = quat_to_euler(local[:, cols], order)
+    return Motion(source.skeleton, source.channels, source.rotation_orders, out, translations, fps, source.source,
+                  dict(source.meta))  # fmt: skip

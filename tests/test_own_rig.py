@@ -166,3 +166,23 @@ def test_inspect_says_how_the_rig_is_written_back(shared_mocap: Path, capsys: py
     assert "  collapsed chains: Shoulder_L (turns with Spine1), Shoulder_R (turns with Spine1)" in out
     assert "  kept as they are (4): joint_Root, Head, Toes_L, Toes_R" in out
     assert "  path carried by: Hips" in out
+
+
+@pytest.mark.shared
+def test_streamed_frames_on_the_own_rig(model, shared_mocap: Path) -> None:
+    """A stream's frames on the input's rig (``stream_on_own_rig``) are what the file path writes for the same
+    canonical frames, and read back onto the canonical skeleton they are the streamed frames."""
+    from reslgan.inference.streaming import Streamer
+    from reslgan.own_rig import on_own_rig, stream_on_own_rig
+
+    target = stylize.read_input(shared_mocap / REAL_RIGS["cmu_mb2010_31j"], FPS)[0]
+    stream = Streamer(model, "old")
+    frames = [f for frame in target.positions[:200] for f in stream.push(frame)] + stream.flush()
+    assert [f.index for f in frames] == list(range(200))
+    on_rig = stream_on_own_rig(target, frames, FPS)
+    _same_rig(reslgan.motion.Motion(**{**on_rig.__dict__, "fps": target.rig.motion.fps}), target.rig.motion)
+    quats, root = np.stack([f.quats for f in frames]), np.stack([f.root for f in frames])
+    offline = on_own_rig(target, quats, root, target.positions[:200], FPS, out_fps=FPS)
+    np.testing.assert_allclose(on_rig.euler, offline.euler, atol=1e-9)
+    back = retarget.retarget(on_rig, fps=FPS).positions
+    assert np.abs(back - np.stack([f.positions for f in frames])).max() < 1e-6

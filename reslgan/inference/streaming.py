@@ -23,7 +23,7 @@ the default preset and a 16-frame refine window: 0.68 s; R runs once per hop, so
 R with the streamer's window and hop, except on the last ``refine_window`` frames: offline adds one window
 flush with the clip's end, which a stream cannot know in advance (``flush`` adds it when the stream ends).
 The foot fix needs whole contact segments, so streams are not foot-fixed; the model's foot-contact loss is
-what keeps their feet.
+what keeps their feet. ``reslgan.own_rig.stream_on_own_rig`` puts streamed frames back on the input's own rig.
 """
 
 from __future__ import annotations
