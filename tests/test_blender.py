@@ -111,30 +111,28 @@ def blender_joint_positions(path: Path, tmp_path: Path) -> tuple[np.ndarray, dic
     return ours, data
 
 
-def check_against_blender(path: Path, tmp_path: Path) -> float:
-    """Import ``path`` in Blender and compare every joint of every frame with our FK; returns the max error (m)."""
+def check_against_blender(path: Path, tmp_path: Path, metres_per_unit: float = 1.0) -> float:
+    """Import ``path`` in Blender and compare every joint of every frame with our FK; returns the max error in
+    metres (file units times ``metres_per_unit``: for a user's rig, the scale that gives it a 0.9 m leg)."""
     motion = bvh.read(path)
-    assert motion.skeleton.names == CANONICAL.names
-    assert set(motion.rotation_orders) == {"ZYX"}
+    names = motion.skeleton.names
     ours = motion_positions(motion)
     theirs, data = blender_joint_positions(path, tmp_path)
     assert data["result"] == ["FINISHED"]
-    assert tuple(data["names"]) == CANONICAL.names
-    assert data["rotation_modes"] == ["ZYX"]  # NATIVE: the file's channel order
+    assert tuple(data["names"]) == names
+    assert data["rotation_modes"] == sorted(set(motion.rotation_orders))  # NATIVE: the file's channel orders
     assert data["frame_range"] == [1, motion.n_frames]  # frame k of the file is Blender frame k + 1
     assert theirs.shape == ours.shape
-    err = np.linalg.norm(theirs - ours, axis=-1)
+    err = np.linalg.norm(theirs - ours, axis=-1) * metres_per_unit
     worst = np.unravel_index(np.argmax(err), err.shape)
     print(
-        f"{path.name}: Blender {data['blender']}, {motion.n_frames} frames, max joint error {err.max() * 1e3:.5f} mm "
-        f"(frame {worst[0]}, {CANONICAL.names[worst[1]]}), mean {err.mean() * 1e3:.5f} mm"
+        f"{path.name}: Blender {data['blender']}, {motion.n_frames} frames, {len(names)} joints, max joint error "
+        f"{err.max() * 1e3:.5f} mm (frame {worst[0]}, {names[worst[1]]}), mean {err.mean() * 1e3:.5f} mm"
     )
-    assert err.max() < TOLERANCE_M, (
-        f"{CANONICAL.names[worst[1]]} at frame {worst[0]} is {err.max() * 1e3:.3f} mm from our FK"
-    )
+    assert err.max() < TOLERANCE_M, f"{names[worst[1]]} at frame {worst[0]} is {err.max() * 1e3:.3f} mm from our FK"
     # The comparison is not vacuous: the same check one frame off, or in Blender's own axes, fails by far.
-    assert np.linalg.norm(theirs[1:] - ours[:-1], axis=-1).max() > 10 * TOLERANCE_M
-    assert np.linalg.norm(np.asarray(data["heads"]) - ours, axis=-1).max() > 100 * TOLERANCE_M
+    assert np.linalg.norm(theirs[1:] - ours[:-1], axis=-1).max() * metres_per_unit > 10 * TOLERANCE_M
+    assert np.linalg.norm(np.asarray(data["heads"]) - ours, axis=-1).max() * metres_per_unit > 100 * TOLERANCE_M
     return float(err.max())
 
 
@@ -206,8 +204,49 @@ def test_real_stylize_output(tmp_path: Path, shared_mocap: Path, tiny_model: Pat
     from reslgan.inference import stylize
 
     out = tmp_path / "12_01_tired.bvh"
-    stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, fix_feet=True)
+    stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, fix_feet=True,
+                         rig="canonical")  # fmt: skip
+    assert bvh.read(out).skeleton.names == CANONICAL.names
     assert check_against_blender(out, tmp_path) < TOLERANCE_M
+
+
+#: Real files of the rigs ../shared/mocap holds; their own-rig outputs (the bundled model's old).
+OWN_RIGS = ["cmu/mb2010/12_01.bvh", "styled/bandai2/dataset-2_walk_normal_001.bvh", "cmu/iclone_cc/002_01.bvh",
+            "cmu/iclone_cc/003_01.bvh", "styled/bfa_m21/DEPRESSED.bvh", "cmu/daz/85_02.bvh"]  # fmt: skip
+
+
+def _leg_scale(path: Path) -> float:
+    """Metres per file unit that give the file's rig a 0.9 m leg (hip -> knee -> ankle)."""
+    from reslgan import retarget
+    from reslgan.skeleton import canonical_leg_length
+
+    return retarget.retarget(bvh.read(path)).scale * 0.9 / canonical_leg_length()
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("relpath", OWN_RIGS)
+def test_own_rig_output(tmp_path: Path, shared_mocap: Path, relpath: str) -> None:
+    """What `reslgan stylize` writes by default, on the input's own rig: Blender reads every bone where our FK
+    of the file puts it, within 1 mm on a 0.9 m leg."""
+    from reslgan.inference import stylize
+
+    out = tmp_path / f"{Path(relpath).stem}_old.bvh"
+    stylize.stylize_file(None, "old", shared_mocap / relpath, out)
+    assert bvh.read(out).skeleton.names == bvh.read(shared_mocap / relpath).skeleton.names
+    assert check_against_blender(out, tmp_path, _leg_scale(out)) < TOLERANCE_M
+
+
+def test_own_rig_output_of_a_mixamo_rig_with_fingers(tmp_path: Path) -> None:
+    """A Mixamo rig (written by tests/test_rigs.py: prefix, clavicles, fingers rotating, offsets jittered)."""
+    from test_rigs import _write, mixamo
+
+    from reslgan.inference import stylize
+
+    src = _write(tmp_path, mixamo(), name="mixamo_walk", jitter=5)
+    out = tmp_path / "mixamo_old.bvh"
+    stylize.stylize_file(None, "old", src, out)
+    assert len(bvh.read(out).skeleton.names) == len(bvh.read(src).skeleton.names) > 60
+    assert check_against_blender(out, tmp_path, _leg_scale(out)) < TOLERANCE_M
 
 
 # ------------------------------------------------------------------- stylize in Blender's Python (numpy only)
@@ -274,7 +313,8 @@ def _source_bvh(tmp_path: Path, shared: Path | None) -> Path:
 
 @pytest.mark.parametrize("source", ["synthetic", pytest.param("real", marks=pytest.mark.shared)])
 def test_stylize_in_blenders_python_numpy_only(tmp_path: Path, source: str, request: pytest.FixtureRequest) -> None:
-    """`python -m reslgan stylize` in the bpy venv (NumPy 1.x, neither torch nor scipy) writes our BVH (≤ 1e-5 m)."""
+    """`python -m reslgan stylize` in the bpy venv (NumPy 1.x, neither torch nor scipy) writes our BVH (≤ 1e-5
+    file units, on the input's own rig)."""
     if os.path.abspath(BPY_PYTHON) == os.path.abspath(sys.executable):  # not resolved: venvs link one binary
         pytest.skip("bpy is in this interpreter, which has torch and scipy; the numpy-only check needs bpy's own "
                     "venv (make test-blender: .venv/blender) or RESLGAN_BPY_PYTHON")  # fmt: skip
@@ -312,14 +352,15 @@ def test_stylize_in_blenders_python_numpy_only(tmp_path: Path, source: str, requ
     assert proc.stdout.startswith(f"{tmp_path / 'there.bvh'}: ")
 
     here = bvh.read(tmp_path / "here.bvh")
+    assert here.skeleton.names == bvh.read(src).skeleton.names  # on the input's own rig
     reference = motion_positions(here)
     changed = np.linalg.norm(reference - motion_positions(bvh.read(tmp_path / "unchanged.bvh")), axis=-1).max()
-    assert changed > 0.01, f"the model hardly changes the motion ({changed * 1e3:.2f} mm): the check would be vacuous"
+    assert changed > 0.01, f"the model hardly changes the motion ({changed:.4f} file units): the check is vacuous"
     for name in ("there.bvh", "addon.bvh"):
         motion = bvh.read(tmp_path / name)
-        assert motion.skeleton.names == CANONICAL.names and motion.n_frames == here.n_frames
+        assert motion.skeleton.names == here.skeleton.names and motion.n_frames == here.n_frames
         assert motion.fps == pytest.approx(here.fps, rel=1e-9)
         err = np.linalg.norm(motion_positions(motion) - reference, axis=-1).max()
         print(f"{source} {name}: {motion.n_frames} frames, max joint distance to this interpreter's output "
-              f"{err * 1e3:.6f} mm (the model moves joints up to {changed * 1e3:.1f} mm)")  # fmt: skip
+              f"{err:.2e} file units (the model moves joints up to {changed:.2f})")  # fmt: skip
         assert err <= 1e-5, f"{name}: {err:.2e} m from the output under NumPy {np.__version__}"
