@@ -1,8 +1,9 @@
 """Blender's own BVH importer reads our stylized BVH with every joint where our FK puts it (within 1 mm).
 
-The BVH files are written exactly as ``reslgan stylize`` exports (``bvh.write(positions_to_motion(...))``:
-canonical 21-joint skeleton, metres, Euler ZYX, 6 channels on Hips). A Python with Blender's ``bpy``
-module imports each one with ``bpy.ops.import_anim.bvh`` (its default options, spelled out), steps
+The BVH files are written exactly as ``reslgan stylize`` exports: on the canonical 21-joint skeleton
+(``bvh.write(positions_to_motion(...))``: metres, Euler ZYX, 6 channels on Hips), and on the input's own rig
+(the default: six real rigs and a Mixamo rig with fingers, errors scaled to a 0.9 m leg). A Python with
+Blender's ``bpy`` module imports each one with ``bpy.ops.import_anim.bvh`` (its default options, spelled out), steps
 through every frame and writes the world position of every pose bone's head (= the BVH joint) to JSON;
 the test maps Blender's Z-up axes back to ours and compares with
 ``kinematics.motion_positions(bvh.read(file))``.
