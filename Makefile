@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 JOBS ?= 2
 
-.PHONY: install test test-blender test-slurm eval lint bench clean release-model bundle-model
+.PHONY: install test test-blender test-slurm eval lint bench clean release-model bundle-model blender-addon
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "reslgan needs Python >= 3.11 (found " + sys.version.split()[0] + "); set PYTHON=python3.11")'
@@ -62,6 +62,11 @@ bundle-model:
 	test -f results/release/model.npz || { echo "no results/release/model.npz: run make release-model first"; exit 2; }
 	cp results/release/model.npz reslgan/release/model.npz
 
+# make blender-addon: dist/reslgan_blender.zip, the Blender add-on (4.2+; docs/blender.md): the add-on, the inference
+# part of reslgan, the bundled model and PyYAML, nothing Blender's Python lacks (tools/build_blender_addon.py).
+blender-addon: $(STAMP)
+	$(BIN)/python tools/build_blender_addon.py -o dist/reslgan_blender.zip
+
 lint: $(STAMP)
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake --lint
 
@@ -72,4 +77,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/stream.py
 
 clean:
-	rm -rf data results logs benchmarks .snakemake
+	rm -rf data results logs benchmarks .snakemake dist

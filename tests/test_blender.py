@@ -365,3 +365,149 @@ def test_stylize_in_blenders_python_numpy_only(tmp_path: Path, source: str, requ
         print(f"{source} {name}: {motion.n_frames} frames, max joint distance to this interpreter's output "
               f"{err:.2e} file units (the model moves joints up to {changed:.2f})")  # fmt: skip
         assert err <= 1e-5, f"{name}: {err:.2e} m from the output under NumPy {np.__version__}"
+
+
+# ------------------------------------------------------------------- the add-on (make blender-addon's zip)
+
+# Runs inside the bpy interpreter: install and enable the zip, import IN, stylize it with the operator, then import
+# the CLI's own-rig output of IN and record both armatures' bone heads over their actions.
+# argv: zip, IN, REF (or "-"), JSON out, then the operator's options as JSON.
+ADDON_SCRIPT = r"""
+import importlib.abc, importlib.machinery, json, os, sys
+
+zip_path, bvh_path, ref_path, out_path, options = sys.argv[-5:]
+scripts = os.environ["BLENDER_USER_SCRIPTS"]
+
+
+class OnlyTheAddon(importlib.abc.MetaPathFinder):
+    # reslgan and PyYAML only from the add-on's lib/, and none of what Blender's Python lacks
+    def find_spec(self, name, path=None, target=None):
+        top = name.split(".")[0]
+        if top in ("torch", "scipy", "h5py", "pyarrow", "matplotlib", "pandas"):
+            raise ImportError(f"{name} is not in Blender's Python")
+        if top in ("reslgan", "yaml"):
+            spec = importlib.machinery.PathFinder.find_spec(name, path)
+            if spec is None or not (spec.origin or "").startswith(scripts):
+                raise ImportError(f"{name} would come from {spec and spec.origin}, outside the add-on")
+            return spec
+        return None
+
+
+sys.meta_path.insert(0, OnlyTheAddon())
+import bpy
+from bpy_extras import anim_utils
+
+bpy.ops.preferences.addon_install(filepath=zip_path)
+bpy.ops.preferences.addon_enable(module="reslgan_blender")
+bpy.ops.import_anim.bvh(filepath=bvh_path, update_scene_fps=True)
+scene, obj = bpy.context.scene, bpy.context.active_object
+
+
+def keys(action):
+    bag = anim_utils.action_get_channelbag_for_slot(action, action.slots[0])
+    return [[fc.data_path, fc.array_index, [tuple(k.co) for k in fc.keyframe_points]] for fc in bag.fcurves]
+
+
+def heads(o):
+    first, last = (int(round(f)) for f in o.animation_data.action.frame_range)
+    out = []
+    for frame in range(first, last + 1):
+        scene.frame_set(frame)
+        out.append([list(o.matrix_world @ pb.head) for pb in o.pose.bones])
+    return out
+
+
+original = obj.animation_data.action
+before = keys(original)
+facts = {"reslgan": None, "error": None, "panel": hasattr(bpy.types, "RESLGAN_PT_panel")}
+scene.reslgan.style = "old"  # the panel's style list is the bundled model's styles
+facts["panel_style"] = scene.reslgan.style
+try:
+    facts["result"] = sorted(bpy.ops.reslgan.stylize(**json.loads(options)))
+except RuntimeError as exc:
+    facts["error"] = str(exc)
+else:
+    new = obj.animation_data.action
+    facts.update(new=new.name, original=original.name, unchanged=keys(original) == before,
+                 kept=original.name in bpy.data.actions and original.use_fake_user, got=heads(obj),
+                 names=[pb.name for pb in obj.pose.bones], reslgan=sys.modules["reslgan"].__file__,
+                 yaml=sys.modules["yaml"].__file__)
+    if ref_path != "-":
+        bpy.ops.import_anim.bvh(filepath=ref_path, update_scene_fps=False)
+        facts["want"] = heads(bpy.context.active_object)
+with open(out_path, "w") as fh:
+    json.dump(facts, fh)
+"""
+
+
+@pytest.fixture(scope="module")
+def addon_zip(tmp_path_factory) -> Path:
+    """`make blender-addon`'s zip, built from this checkout."""
+    out = tmp_path_factory.mktemp("addon") / "reslgan_blender.zip"
+    proc = subprocess.run([sys.executable, str(REPO / "tools" / "build_blender_addon.py"), "-o", str(out)],
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def _run_addon(zip_path: Path, src: Path, ref: Path | None, tmp_path: Path, **options) -> dict:
+    """The add-on's operator on ``src`` in the bpy interpreter (a fresh user scripts folder), as JSON facts."""
+    out = tmp_path / f"{src.stem}.addon.json"
+    script = tmp_path / "addon_run.py"
+    script.write_text(ADDON_SCRIPT)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    env["BLENDER_USER_SCRIPTS"] = str(tmp_path / "scripts")
+    proc = subprocess.run([BPY_PYTHON, str(script), str(zip_path), str(src), str(ref or "-"), str(out),
+                           json.dumps(options)], capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env,
+                          check=False)  # fmt: skip
+    assert proc.returncode == 0 and out.is_file(), f"the add-on run failed ({proc.returncode}):\n{proc.stderr[-4000:]}"
+    return json.loads(out.read_text())
+
+
+ADDON_RIGS = ["cmu/mb2010/12_01.bvh", "styled/bandai2/dataset-2_walk_normal_001.bvh", "cmu/iclone_cc/003_01.bvh"]
+
+
+def _check_addon(addon_zip: Path, src: Path, tmp_path: Path, cli_options: list[str], **options) -> None:
+    """The operator's new action plays what `reslgan stylize` writes for the file (Blender's import of it), every
+    bone on every frame within 1 mm on a 0.9 m leg; the original action's keys are unchanged."""
+    from reslgan.cli import main
+
+    ref = tmp_path / "ref.bvh"
+    assert main(["stylize", *cli_options, str(src), "-o", str(ref)]) == 0
+    facts = _run_addon(addon_zip, src, ref, tmp_path, **options)
+    assert facts["error"] is None and facts["result"] == ["FINISHED"]
+    assert facts["panel"] and facts["panel_style"] == "old"
+    assert facts["new"] == f"{facts['original']}_{options['style']}" and facts["unchanged"] and facts["kept"]
+    assert Path(facts["reslgan"]).is_relative_to(tmp_path / "scripts") and "lib" in Path(facts["yaml"]).parts
+    got, want = np.array(facts["got"]), np.array(facts["want"])
+    assert facts["names"] == list(bvh.read(src).skeleton.names) and got.shape == want.shape
+    err = np.linalg.norm(got - want, axis=-1) * _leg_scale(src)
+    moved = np.linalg.norm(got - np.array(facts["got"])[:1], axis=-1).max() * _leg_scale(src)
+    print(f"{src.name}: add-on vs CLI, {got.shape[0]} frames, {got.shape[1]} bones: max {err.max() * 1e3:.4f} mm, "
+          f"mean {err.mean() * 1e3:.4f} mm (on a 0.9 m leg)")  # fmt: skip
+    assert err.max() < TOLERANCE_M and moved > 0.5  # and the bones do move (a walk)
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("relpath", ADDON_RIGS)
+def test_addon_stylizes_an_imported_armature(addon_zip: Path, tmp_path: Path, shared_mocap: Path, relpath: str) -> None:
+    _check_addon(addon_zip, shared_mocap / relpath, tmp_path, ["--style", "old"], style="old")
+
+
+def test_addon_on_a_mixamo_rig_with_options(addon_zip: Path, tmp_path: Path) -> None:
+    """A Mixamo rig (fingers, clavicles, prefix) with the panel's other choices, against the CLI's same choices."""
+    from test_rigs import _write, mixamo
+
+    src = _write(tmp_path, mixamo(), name="mixamo_walk", jitter=5)
+    _check_addon(addon_zip, src, tmp_path, ["--style", "tired", "--pace", "style", "--posture", "keep",
+                                            "--strength", "0.5", "--no-fix-feet"],
+                 style="tired", pace="style", posture="keep", strength=0.5, fix_feet=False)  # fmt: skip
+
+
+def test_addon_reports_a_rig_it_cannot_map(addon_zip: Path, tmp_path: Path) -> None:
+    from test_rigs import _without, _write, mixamo
+
+    src = _write(tmp_path, _without(_without(mixamo(), "mixamorig:LeftForeArm"), "mixamorig:Neck"), name="broken")
+    facts = _run_addon(addon_zip, src, None, tmp_path, style="old")
+    assert facts["error"] is not None and "LeftForeArm" in facts["error"] and "Neck1" in facts["error"]
+    assert "the panel's Joint map field" in facts["error"]
