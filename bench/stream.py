@@ -1,7 +1,7 @@
 """Per-tick compute time of streaming stylization (``reslgan.inference.streaming``), one character and a crowd,
 1 thread.
 
-Goals (issue 13, default preset, after 60 warm-up frames): p99 <= 1 ms per frame for one character and
+Goals (docs/benchmarks.md; default preset, after 60 warm-up frames): p99 <= 1 ms per frame for one character and
 <= 4 ms per tick for 16 characters streamed together (``CrowdStreamer``), all starting on the same frame (the
 worst case: their refine windows fall due together); streaming equal to offline to 1e-4 m. Pushes every frame
 of a clip (CMU 12_01 by default) and times each push. Without ``--model`` an untrained model of the default
@@ -30,6 +30,7 @@ from stylize import DEFAULT_CLIP, FPS, build_model, load_clip  # noqa: E402  (be
 
 from reslgan import features  # noqa: E402
 from reslgan.inference import stylize  # noqa: E402
+from reslgan.inference.options import StylizeOptions  # noqa: E402
 from reslgan.inference.streaming import CrowdStreamer  # noqa: E402
 
 WARMUP = 60
@@ -54,7 +55,8 @@ def main() -> None:
         print(f"clip: {clip_name}: {len(positions)} frames at {FPS:g} fps; model {args.model or 'untrained default'}, "
               f"style {style!r}; numpy {np.__version__}, 1 thread, load average {os.getloadavg()[0]:.2f}")
         model.refine_window, model.refine_hop = args.window, max(1, args.window // 2)
-        offline = stylize.stylize_clip(model, positions, FPS, style, fix_feet=False, posture="keep").final
+        streamed_like = StylizeOptions(fix_feet=False, posture="keep")  # what a stream does
+        offline = stylize.stylize_clip(model, positions, FPS, style, streamed_like).final
         for n in args.crowd:
             styles = [model.styles[k % len(model.styles)] for k in range(n)]
             styles[0] = style

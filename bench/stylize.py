@@ -1,6 +1,6 @@
 """Stylization speed on numpy (``reslgan.inference``): the stages of one clip, whole processes, and batches.
 
-Goals (issue 13): a single ``reslgan stylize`` of a ~10-s clip as a whole process (start to written BVH, best
+Goals: a single ``reslgan stylize`` of a ~10-s clip as a whole process (start to written BVH, best
 of 3) <= 0.6 s; ``--batch 50`` (one ``reslgan stylize`` process over 50 real clips, 2 worker processes,
 process start and model load included) >= 500x real time. Stages are timed in-process (best and median of
 ``--repeat`` runs after a warm-up; frames/s from the best). The load average is printed: on a shared 2-core

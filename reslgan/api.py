@@ -43,13 +43,14 @@ def stylize(
     frame rate, the foot-contact and skating figures. Raises BVHError / RetargetError (both ValueError) naming
     the file and line, ValueError for an unknown style or option."""
     from reslgan.inference.engine import TrainedModel
+    from reslgan.inference.options import StylizeOptions
     from reslgan.inference.stylize import stylize_file
 
+    options = StylizeOptions(fix_feet=fix_feet, strength=strength, pace=pace, posture=posture, rig=rig,
+                             skeleton=skeleton, fps=fps, fps_in=fps_in)  # fmt: skip
     loaded = model if isinstance(model, TrainedModel) else None
-    path = None if loaded is not None else model
-    return stylize_file(path, style, input_path, output_path, model=loaded, skeleton=skeleton, fps=fps,
-                        fps_in=fps_in, fix_feet=fix_feet, preview=preview, strength=strength, pace=pace,
-                        posture=posture, rig=rig)  # fmt: skip
+    return stylize_file(None if loaded is not None else model, style, input_path, output_path, options,
+                        preview=preview, model=loaded)  # fmt: skip
 
 
 def stylize_motion(
@@ -59,8 +60,9 @@ def stylize_motion(
 ) -> Motion:  # fmt: skip
     """``stylize`` for a clip in memory: the stylised ``Motion`` (on ``motion``'s own skeleton by default), the
     same motion ``stylize`` writes for that clip's file."""
+    from reslgan.inference.options import StylizeOptions
     from reslgan.inference.stylize import stylize_motion as run
 
-    out, _ = run(_model(model), motion, style, skeleton=skeleton, fps=fps, fps_in=fps_in, fix_feet=fix_feet,
-                 strength=strength, pace=pace, posture=posture, rig=rig)  # fmt: skip
-    return out
+    options = StylizeOptions(fix_feet=fix_feet, strength=strength, pace=pace, posture=posture, rig=rig,
+                             skeleton=skeleton, fps=fps, fps_in=fps_in)  # fmt: skip
+    return run(_model(model), motion, style, options)[0]

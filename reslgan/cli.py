@@ -125,6 +125,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 def _cmd_stylize(args: argparse.Namespace) -> int:
     from reslgan.inference import batch, stylize
+    from reslgan.inference.options import StylizeOptions
 
     if args.list_styles:
         model = stylize.load_model(args.model)
@@ -140,14 +141,12 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
         raise ValueError("stylize needs --style STYLE, input BVH file(s) or folder(s) and -o OUT (or --list-styles)")
     styles = list(dict.fromkeys(args.style))
     out = Path(args.output)
+    options = StylizeOptions(fix_feet=args.fix_feet, strength=args.strength, pace=args.pace, posture=args.posture,
+                             rig=args.rig, skeleton=args.skeleton, fps=args.fps)  # fmt: skip
     single = len(args.inputs) == 1 and len(styles) == 1 and Path(args.inputs[0]).is_file() and (
         out.suffix.lower() == ".bvh" and not out.is_dir())  # fmt: skip
     if single:
-        report = stylize.stylize_file(
-            args.model, styles[0], args.inputs[0], out, skeleton=args.skeleton, fix_feet=args.fix_feet,
-            preview=args.preview, fps=args.fps, strength=args.strength, pace=args.pace, posture=args.posture,
-            rig=args.rig,
-        )  # fmt: skip
+        report = stylize.stylize_file(args.model, styles[0], args.inputs[0], out, options, preview=args.preview)
         print(report.summary())
         return 0
     if args.preview:
@@ -155,8 +154,6 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
     if out.suffix.lower() == ".bvh":
         raise ValueError(f"{out}: with several inputs or styles, -o is an output folder (files go to "
                          "OUT/<style>/<input name>.bvh)")  # fmt: skip
-    model = stylize.load_model(args.model)
-
     def report_error(path: str, message: str) -> None:
         try:
             from tqdm import tqdm
@@ -165,13 +162,11 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
             return
         tqdm.write(f"error: {message}", file=sys.stderr)
 
-    result = batch.stylize_batch(args.model, styles, args.inputs, out, skeleton=args.skeleton, fps=args.fps,
-                                   fix_feet=args.fix_feet, on_error=report_error, jobs=args.jobs,
-                                   strength=args.strength, pace=args.pace, posture=args.posture,
-                                   rig=args.rig)  # fmt: skip
+    result = batch.stylize_batch(args.model, styles, args.inputs, out, options, on_error=report_error,
+                                 jobs=args.jobs)  # fmt: skip
     seconds = max(result.seconds, 1e-9)
     print(f"{out}: {len(result.reports)} file(s) written ({len(styles)} style(s)), {len(result.failed)} input(s) "
-          f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.frames / model.fps / seconds:.0f}x "
+          f"failed; {result.frames} frames in {result.seconds:.1f} s ({result.motion_seconds / seconds:.0f}x "
           "real time)")  # fmt: skip
     return EXIT_BAD_INPUT if result.failed else 0
 
@@ -301,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
     _skeleton_option(p)
     p.set_defaults(func=_cmd_judge)
 
-    from reslgan.own_rig import RIGS
+    from reslgan.inference.options import RIGS
     from reslgan.posture import MAX_PERFORMER_OFFSET_M, POSTURE_MODES
 
     p = sub.add_parser("stylize", help="stylize neutral BVH files into target styles",

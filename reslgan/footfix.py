@@ -92,7 +92,7 @@ def pin_targets(positions: np.ndarray, held: Held, reference: np.ndarray | None 
     output foot keeps the input's own small roll and settle during a contact instead of being frozen (a clean
     input then passes through unchanged). Why the mean and not the segment start: G's planted feet drift 2-3 cm
     forward through a stance; a pin at the start pulled every one back by half that on average, the two-bone IK
-    straightened the knee to reach it, and old walks read as neutral (docs/results.md, stop 26).
+    straightened the knee to reach it, and old walks read as neutral (docs/results.md, "Tried and dropped").
     """
     pins = np.zeros((positions.shape[0], 2))
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)[:, [0, 2]]
@@ -122,10 +122,10 @@ def height_offsets(
     would still stand more than ``band_m`` above or below the input's plus that constant. Why constant: a foot moved
     by the same amount through its stance keeps its own roll, and the swing stays as G made it. Why the band: G
     lifted a foot 3 cm before the input's at the end of a stance, so the output's foot left the floor early and
-    touched down twice (docs/results.md, stop 27). ``floor`` (m): the input's rest height of this joint type; a
+    touched down twice (docs/results.md). ``floor`` (m): the input's rest height of this joint type; a
     held joint is then never left below it, or below the input's joint where that is lower. Why: G pressed its
     planted toes 1-2 cm under the input's floor (active, tired), the output's own floor estimate sank with them,
-    and a toe rising at the end of a stance read as lifted off and down again (docs/results.md, stop 29).
+    and a toe rising at the end of a stance read as lifted off and down again (docs/results.md).
     """
     offsets = np.zeros(joint.shape[0])
     above = joint[:, 1] - reference[:, 1]
@@ -155,7 +155,7 @@ def swing_lifts(
 
     Why: outside the input's contacts G swung feet lower than the input's, most in the 0.2 s beside a touch-down
     (old shuffles; on runs 2-4 cm lower): a foot low and fast where the input's is lifted reads as sliding on the
-    floor, and no pin can hold it, since the input's foot is not planted there (docs/results.md, stop 30). The lift
+    floor, and no pin can hold it, since the input's foot is not planted there (docs/results.md). The lift
     is smoothed (``sigma`` frames) over its running maximum (window 2 ceil(sigma) + 1), so it adds no kink the
     jitter sees and falls short of what is asked by little (under 2 mm of a 5-cm lift). A foot high above the floor
     is left as G swung it.
@@ -181,8 +181,8 @@ def soft_reach(
 
     Why: near full extension the knee moves centimetres for every millimetre of reach. Lowering a pushing-off
     foot by 1 cm straightened G's bent stance knee and swung it 4-5 cm back and 4 cm sideways, and a tired walk
-    read as neutral (docs/results.md, stop 28). The ankle then stands up to ``soft_m / e`` (1.5 cm) short of the
-    target, or, where G's leg is already straighter than the eased reach, where G's own leg reaches.
+    read as neutral (docs/results.md, "Tried and dropped"). The ankle then stands up to ``soft_m / e`` (1.5 cm)
+    short of the target, or, where G's leg is already straighter than the eased reach, where G's own leg reaches.
     """
     if soft_m <= 0:
         return target
@@ -247,15 +247,15 @@ def fix_foot_contacts(
     (CMU 12_01), which a frozen pin would undo. With ``reference`` a planted joint more than ``lift_margin_m``
     above or below the input's (its mean over the segment) is also moved by that excess (``height_offsets``):
     G lifted a CMU performer's right foot 4-6 cm through its stances, so it hovered and never touched down
-    (docs/results.md, stop 24); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that
-    (stop 27); without ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a
-    leg's reach is eased into (``soft_reach``: the knee keeps a bend, stop 28). With ``reference`` and
-    ``above_floor`` a held joint never stands below the reference's floor (``features.clip_rest_heights`` of its
-    joint type) unless the reference's joint does (stop 29). With ``reference`` and ``swing_margin_m`` (None: off),
-    a foot no contact holds fully is kept no lower than the input's less that margin where it is near the floor
-    (``swing_lifts``, stop 30). Bone lengths of every bone are unchanged, frame by frame. blend_s: the ramp in and
-    out of a pin; 0.2 s rather than 0.1 s added a third less joint acceleration at the same skating (val walks,
-    default model: jitter 1.216 -> 1.186 x the input's, skating 0.322 -> 0.321; 0.3 s: 1.202).
+    (docs/results.md); on every frame of a contact it then stands within ``HEIGHT_BAND_M`` of that; without
+    ``reference`` heights are left as they are. A target in the last ``soft_reach_m`` of a leg's reach is eased
+    into (``soft_reach``: the knee keeps a bend). With ``reference`` and ``above_floor`` a held joint never stands
+    below the reference's floor (``features.clip_rest_heights`` of its joint type) unless the reference's joint
+    does. With ``reference`` and ``swing_margin_m`` (None: off), a foot no contact holds fully is kept no lower
+    than the input's less that margin where it is near the floor (``swing_lifts``). Bone lengths of every bone
+    are unchanged, frame by frame. blend_s: the ramp in and out of a pin; 0.2 s rather than 0.1 s added a third
+    less joint acceleration at the same skating (val walks, default model: jitter 1.216 -> 1.186 x the input's,
+    skating 0.322 -> 0.321; 0.3 s: 1.202).
     """
     positions = np.asarray(positions, dtype=np.float64)
     contacts = np.asarray(contacts)

@@ -44,16 +44,7 @@ from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 if TYPE_CHECKING:
     from reslgan.inference.streaming import StreamFrame
 
-RIGS = ("own", "canonical")  # what --rig takes: the input's own skeleton (default) or the canonical 21 joints
-
 _HIP_JOINTS = (CANONICAL.index("LeftUpLeg"), CANONICAL.index("RightUpLeg"))
-
-
-def check_rig(rig: str) -> str:
-    """``rig`` itself, or ValueError naming the choices."""
-    if rig not in RIGS:
-        raise ValueError(f"unknown rig {rig!r}: use {' or '.join(RIGS)}")
-    return rig
 
 
 @dataclass(frozen=True, eq=False)

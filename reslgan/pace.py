@@ -6,7 +6,7 @@ the posture. ``reslgan stylize --pace style`` plays the stylised clip uniformly 
 neutral, measured on its training walks and stored in the model. G runs at the performer's own pace and its
 output (with the input, which the foot fix follows) is time-warped after it. Why: a uniformly slowed walk keeps
 its stride at a slower cadence, which G never trained on, and warping before G made old less old to the judges
-(old: test walks, 3 seeds, 0.82 -> 0.87; train walks, 2 seeds, 0.87 / 0.82 -> 0.88 / 0.85; docs/results.md).
+(old: test walks, 3 seeds, 0.82 -> 0.87; train walks, 2 seeds, 0.87 / 0.82 -> 0.88 / 0.85; measured with 0.1.0).
 Only the timing changes: the root's floor path is the same curve (sampled more densely) and the feet touch down
 in the same order. A stream keeps its input's pace (it cannot wait for frames that have not come).
 
@@ -58,11 +58,10 @@ def style_paces(raw_windows: np.ndarray, styles: np.ndarray, actions: np.ndarray
             for s in targets}  # fmt: skip
 
 
-def pace_factor(pace: str | float, style: str, paces: Mapping[str, float]) -> float:
-    """The time-warp factor of ``--pace`` for ``style``: 1 for ``keep``, the model's pace for ``style``, or the
-    number itself (playback speed: 0.5 takes twice as long). ValueError for anything else."""
+def check_pace(pace: str | float) -> str | float:
+    """``keep``, ``style``, or the playback speed as a float in ``PACE_RANGE``; ValueError for anything else."""
     if isinstance(pace, str) and pace in PACE_WORDS:
-        return 1.0 if pace == "keep" else float(paces.get(style, 1.0))
+        return pace
     try:
         factor = float(pace)
     except (TypeError, ValueError):
@@ -71,6 +70,15 @@ def pace_factor(pace: str | float, style: str, paces: Mapping[str, float]) -> fl
     if not (PACE_RANGE[0] <= factor <= PACE_RANGE[1]):
         raise ValueError(f"--pace {factor:g} is outside [{PACE_RANGE[0]:g}, {PACE_RANGE[1]:g}]")
     return factor
+
+
+def pace_factor(pace: str | float, style: str, paces: Mapping[str, float]) -> float:
+    """The time-warp factor of ``--pace`` for ``style``: 1 for ``keep``, the model's pace for ``style``, or the
+    number itself (playback speed: 0.5 takes twice as long). ValueError for anything else."""
+    pace = check_pace(pace)
+    if isinstance(pace, str):
+        return 1.0 if pace == "keep" else float(paces.get(style, 1.0))
+    return pace
 
 
 def warp(positions: np.ndarray, factor: float) -> np.ndarray:

@@ -205,8 +205,10 @@ def test_real_stylize_output(tmp_path: Path, shared_mocap: Path, tiny_model: Pat
     from reslgan.inference import stylize
 
     out = tmp_path / "12_01_tired.bvh"
-    stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, fix_feet=True,
-                         rig="canonical")  # fmt: skip
+    from reslgan.inference.options import StylizeOptions
+
+    canonical = StylizeOptions(fix_feet=True, rig="canonical")
+    stylize.stylize_file(tiny_model, "tired", shared_mocap / "cmu/mb2010/12_01.bvh", out, canonical)
     assert bvh.read(out).skeleton.names == CANONICAL.names
     assert check_against_blender(out, tmp_path) < TOLERANCE_M
 
@@ -267,6 +269,7 @@ import bpy  # noqa: E402
 
 import reslgan  # noqa: E402
 from reslgan.inference import stylize  # noqa: E402
+from reslgan.inference.options import StylizeOptions
 
 stylize.stylize_file(model, style, src, dst)
 loaded = sorted({m.split(".")[0] for m in sys.modules} & {"torch", "scipy", "h5py", "pyarrow", "matplotlib"})

@@ -19,6 +19,7 @@ from test_rigs import _write
 import reslgan
 from reslgan import bvh, cli, features, retarget
 from reslgan.inference import stylize
+from reslgan.inference.options import StylizeOptions
 from reslgan.kinematics import forward_kinematics, motion_positions
 from reslgan.own_rig import rig_roles
 from reslgan.rotations import euler_to_quat, quat_multiply, quat_to_euler
@@ -60,7 +61,7 @@ def test_real_rig_written_back_on_itself(model, shared_mocap: Path, tmp_path: Pa
     src = shared_mocap / REAL_RIGS[rig]
     own, canonical = tmp_path / "own.bvh", tmp_path / "canonical.bvh"
     report = stylize.stylize_file(None, "old", src, own, model=model)
-    stylize.stylize_file(None, "old", src, canonical, model=model, rig="canonical")
+    stylize.stylize_file(None, "old", src, canonical, options=StylizeOptions(rig="canonical"), model=model)
     target = stylize.read_input(src, FPS)[0]
     source, out = target.rig.motion, bvh.read(own)
     _same_rig(out, source)
@@ -90,7 +91,7 @@ def test_written_rigs_keep_fingers_and_proportions(model, tmp_path: Path, rig_na
     src = _write(tmp_path, WRITTEN_RIGS[rig_name](), jitter=3)
     own, canonical = tmp_path / "own.bvh", tmp_path / "canonical.bvh"
     stylize.stylize_file(None, "tired", src, own, model=model)
-    stylize.stylize_file(None, "tired", src, canonical, model=model, rig="canonical")
+    stylize.stylize_file(None, "tired", src, canonical, options=StylizeOptions(rig="canonical"), model=model)
     source, out = bvh.read(src), bvh.read(own)
     _same_rig(out, source)
     assert out.n_frames == source.n_frames
@@ -132,15 +133,15 @@ def test_z_up_rig_through_a_joint_map_stays_z_up(model, shared_mocap: Path) -> N
 def test_pace_and_frame_rate_on_the_own_rig(model, shared_mocap: Path, tmp_path: Path) -> None:
     src = shared_mocap / REAL_RIGS["cmu_mb2010_31j"]
     slow, canonical = tmp_path / "slow.bvh", tmp_path / "slow_canonical.bvh"
-    stylize.stylize_file(None, "old", src, slow, model=model, pace=0.8)
-    stylize.stylize_file(None, "old", src, canonical, model=model, pace=0.8, rig="canonical")
+    stylize.stylize_file(None, "old", src, slow, options=StylizeOptions(pace=0.8), model=model)
+    stylize.stylize_file(None, "old", src, canonical, options=StylizeOptions(pace=0.8, rig="canonical"), model=model)
     expected = motion_positions(bvh.read(canonical))
     out = bvh.read(slow)
     assert out.fps == pytest.approx(120.0, rel=1e-5) and out.n_frames == 2 * (len(expected) - 1) + 1
     mean, p95 = _errors(retarget.load_canonical(slow, "auto", FPS).positions, expected)
     assert mean <= 0.015 and p95 <= 0.04
     at_30 = tmp_path / "at_30.bvh"
-    stylize.stylize_file(None, "old", src, at_30, model=model, fps=30)
+    stylize.stylize_file(None, "old", src, at_30, options=StylizeOptions(fps=30), model=model)
     assert bvh.read(at_30).fps == pytest.approx(30.0) and bvh.read(at_30).skeleton.names == out.skeleton.names
 
 

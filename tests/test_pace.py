@@ -1,4 +1,4 @@
-"""Pace (issue 12): a uniform time-warp keeps the path's curve and the order of the steps."""
+"""Pace: a uniform time-warp keeps the path's curve and the order of the steps."""
 
 from __future__ import annotations
 

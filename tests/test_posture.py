@@ -1,4 +1,4 @@
-"""The posture prior, the weight average of G and style strength (issue 12), checked with real values."""
+"""The posture prior, the weight average of G and style strength, checked with real values."""
 
 from __future__ import annotations
 
@@ -93,8 +93,6 @@ def test_generator_adds_its_style_prior_to_the_pose_only() -> None:
         out = gen(x, torch.full((3,), sid))
         torch.testing.assert_close(out[..., :N_POSE], x[..., :N_POSE] + prior[sid], rtol=0, atol=0)
         torch.testing.assert_close(out[..., N_POSE:], x[..., N_POSE:], rtol=0, atol=0)
-        step, _ = gen.step(x, torch.full((3,), sid))
-        torch.testing.assert_close(step, out, rtol=0, atol=1e-6)
     assert "posture_prior" in gen.state_dict()
 
 

@@ -207,7 +207,7 @@ def test_report_in_chromium_at_1280(evaluated: Path, tmp_path: Path) -> None:
 
 def test_style_bars_want_one_row_per_style(tmp_path: Path) -> None:
     """The summary holds a row per style for each action group (walk+turn, run, all); given them all, the bars drew
-    every style three times with the last group's value (stop 28), so more than one row per style is an error."""
+    every style three times with the last group's value, so more than one row per style is an error."""
     from reslgan.evaluate.figures import style_bars
 
     rows = [{"method": "reslgan", "style": s, "group": g, "SRA": v, "SRA_pose": v}

@@ -1,4 +1,4 @@
-"""The seed summary's per-style table and seed spread (issue 12), from hand-made evaluation folders."""
+"""The seed summary's per-style table and seed spread, from hand-made evaluation folders."""
 
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def test_a_style_below_the_offset_baseline_is_named() -> None:
 
 
 def test_a_seed_evaluated_before_a_column_existed_reads_as_missing() -> None:
-    """A headline.csv from before contacts_kept (stop 24) beside a new one: the mean is the new seed's alone."""
+    """A headline.csv written before contacts_kept existed beside a new one: the mean is the new seed's alone."""
     old = {c: 0.5 for c in HEADLINE_COLUMNS if c != "contacts_kept"}
     new = {c: 0.5 for c in HEADLINE_COLUMNS}
     for row, kept in ((old, None), (new, 0.96)):

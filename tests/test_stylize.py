@@ -13,6 +13,7 @@ import torch
 from reslgan import bvh, features, footfix
 from reslgan.evaluate import metrics
 from reslgan.inference import batch, stylize
+from reslgan.inference.options import StylizeOptions
 from reslgan.kinematics import motion_positions
 from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
 
@@ -46,7 +47,8 @@ def test_stylize_file_writes_canonical_bvh(tiny_model: Path, shared_mocap: Path,
     model = stylize.load_model(tiny_model)
     src = shared_mocap / relpath
     out = tmp_path / "out" / "styled.bvh"
-    report = stylize.stylize_file(tiny_model, "tired", src, out, fix_feet=True, model=model, rig="canonical")
+    canonical = StylizeOptions(fix_feet=True, rig="canonical")
+    report = stylize.stylize_file(tiny_model, "tired", src, out, canonical, model=model)
 
     target, dropped = stylize.read_input(src, FPS)
     assert dropped == relpath.startswith("cmu/")  # Hahne's CMU release has a T-pose frame 0, Bandai has none
@@ -58,12 +60,12 @@ def test_stylize_file_writes_canonical_bvh(tiny_model: Path, shared_mocap: Path,
     read_back = motion_positions(motion)
     np.testing.assert_allclose(features.bone_lengths(read_back), np.broadcast_to(CANONICAL.bone_lengths()[1:],
                                (motion.n_frames, 20)), atol=1e-6)  # fmt: skip
-    expected = stylize.stylize_positions(model, target.positions, FPS, "tired", fix_feet=True)
+    expected = stylize.stylize_positions(model, target.positions, FPS, "tired", options=StylizeOptions(fix_feet=True))
     assert np.abs(read_back - expected).max() < 1e-3
     # Report: raw output has real bone errors (a 10-step model), the export none; skating figures are ratios.
     assert report.raw_bone_error_m > 1e-4
     # The exported clip's bones are canonical by construction (the FK the report no longer does per file).
-    clip = stylize.stylize_clip(model, target.positions, FPS, "tired", fix_feet=True)
+    clip = stylize.stylize_clip(model, target.positions, FPS, "tired", options=StylizeOptions(fix_feet=True))
     assert stylize.bone_length_error(motion_positions(clip.motion(FPS))) < 1e-9
     assert report.frames == len(expected) and report.fps == FPS and report.seconds > 0
     assert 0.0 <= report.skating_after <= 1.0 and 0.0 <= report.skating_before <= 1.0
@@ -86,8 +88,8 @@ def test_styles_differ_and_output_rate(tiny_model: Path, shared_mocap: Path, tmp
     raw = stylize.stylize_positions(model, target.positions, FPS, "tired", canonical=False)
     assert stylize.bone_length_error(raw) > stylize.bone_length_error(tired) + 1e-4
     # fps: the output's rate (the model itself runs at 60)
-    report = stylize.stylize_file(tiny_model, "old", shared_mocap / CMU_WALK, tmp_path / "o30.bvh", fps=30.0,
-                                  model=model)  # fmt: skip
+    report = stylize.stylize_file(tiny_model, "old", shared_mocap / CMU_WALK, tmp_path / "o30.bvh",
+                                  StylizeOptions(fps=30.0), model=model)  # fmt: skip
     assert report.frames == bvh.read(tmp_path / "o30.bvh").n_frames == (len(target.positions) - 1) // 2 + 1
 
 
@@ -245,7 +247,7 @@ def test_the_pin_holds_a_drifting_foot_at_the_middle_of_its_drift() -> None:
     """A network's planted foot drifts through its stance (G's walks: 2-3 cm forward). The pin holds it where it
     stood on average over the contact, not where the contact began, so the fix moves the leg by half the drift at
     most and not at all on average: a pin at the start pulled every stance foot 2.5 cm back, straightened the
-    knee, and an old walk read as neutral (docs/results.md, stop 26)."""
+    knee, and an old walk read as neutral (docs/results.md, "Tried and dropped")."""
     clean = _standing_sway()
     contacts = features.foot_contacts(clean, FPS)
     drift = clean.copy()
@@ -444,7 +446,7 @@ def test_fix_feet_on_real_walk_and_through_stylize(shared_mocap: Path) -> None:
         def stylize_many(self, clips: list[np.ndarray], styles: list[str], strength: float) -> list[np.ndarray]:
             return [features.encode(_slide(features.decode(f, FPS)), FPS) for f in clips]
 
-    clip = stylize.stylize_clip(SlidingModel(), clean, FPS, "slide", fix_feet=True)
+    clip = stylize.stylize_clip(SlidingModel(), clean, FPS, "slide", options=StylizeOptions(fix_feet=True))
     assert features.skating(clip.final, FPS)[0] < 0.6 * features.skating(clip.projected, FPS)[0]
     assert stylize.bone_length_error(clip.final) < 1e-9
     np.testing.assert_allclose(motion_positions(clip.motion(FPS)), clip.final, atol=1e-9)
@@ -476,8 +478,8 @@ def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> N
                 out.append(features.encode(p, FPS))
             return out
 
-    lifted = stylize.stylize_clip(LiftingModel(), clean, FPS, "lift", fix_feet=False)
-    fixed = stylize.stylize_clip(LiftingModel(), clean, FPS, "lift", fix_feet=True)
+    lifted = stylize.stylize_clip(LiftingModel(), clean, FPS, "lift", options=StylizeOptions(fix_feet=False))
+    fixed = stylize.stylize_clip(LiftingModel(), clean, FPS, "lift", options=StylizeOptions(fix_feet=True))
     assert metrics.contacts_kept(clean, lifted.final, FPS) < 0.6  # the left foot alone: 0.50
     assert metrics.contacts_kept(clean, fixed.final, FPS) > 0.99  # 1.00
     assert stylize.bone_length_error(fixed.final) < 1e-9
@@ -522,8 +524,8 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     same = _SameModel(feats, lean)
 
     def pose_change(strength: float, posture: str) -> np.ndarray:
-        clip = stylize.stylize_clip(same, positions, FPS, "same", fix_feet=False, strength=strength,
-                                    posture=posture)  # fmt: skip
+        options = StylizeOptions(fix_feet=False, strength=strength, posture=posture)
+        clip = stylize.stylize_clip(same, positions, FPS, "same", options)
         if posture == "drop":
             np.testing.assert_allclose(clip.dropped_posture, lean, atol=1e-9)
             assert offset_size(clip.dropped_posture) == pytest.approx(0.03 * 12 / 21)
@@ -536,11 +538,11 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     assert np.abs(pose_change(0.0, "drop")).max() < 1e-6  # strength 0 is still the input
     assert np.abs(pose_change(1.0, "keep")).max() < 1e-6
     # The posture is the performer's at their own pace: a slowed-down clip drops the same offset.
-    slowed = stylize.stylize_clip(same, positions, FPS, "same", fix_feet=False, pace=0.7)
+    slowed = stylize.stylize_clip(same, positions, FPS, "same", options=StylizeOptions(fix_feet=False, pace=0.7))
     assert len(slowed.input) > len(positions)
     np.testing.assert_allclose(slowed.dropped_posture, lean, atol=1e-9)
     with pytest.raises(ValueError, match="unknown posture mode 'stand'"):
-        stylize.stylize_clip(same, positions, FPS, "same", posture="stand")
+        stylize.stylize_clip(same, positions, FPS, "same", options=StylizeOptions(posture="stand"))
 
 
 @pytest.mark.shared
@@ -565,8 +567,8 @@ def test_pace_plays_the_networks_output_at_the_styles_pace(shared_mocap: Path) -
                 f[:, 3 * 9 + 2 : 63 : 3] += 0.04 * strength
             return out
 
-    own = stylize.stylize_clip(Lean(), positions, FPS, "lean", fix_feet=False)
-    slow = stylize.stylize_clip(Lean(), positions, FPS, "lean", fix_feet=False, pace="style")
+    own = stylize.stylize_clip(Lean(), positions, FPS, "lean", options=StylizeOptions(fix_feet=False))
+    slow = stylize.stylize_clip(Lean(), positions, FPS, "lean", options=StylizeOptions(fix_feet=False, pace="style"))
     assert seen == [len(positions), len(positions)]
     np.testing.assert_allclose(slow.input, pace.warp(positions, 0.7), atol=1e-12)
     np.testing.assert_allclose(slow.raw, pace.warp(own.raw, 0.7), atol=1e-9)
@@ -586,7 +588,7 @@ def test_the_foot_fix_keeps_the_feet_where_the_dropped_posture_put_them(shared_m
 
     contacts = features.foot_contacts(positions, FPS)
     for posture, raised in (("drop", 0.03), ("keep", 0.0)):
-        clip = stylize.stylize_clip(same, positions, FPS, "same", posture=posture)
+        clip = stylize.stylize_clip(same, positions, FPS, "same", options=StylizeOptions(posture=posture))
         for column, joint in ((0, 3), (2, 7)):  # the planted ankles
             planted = contacts[:, column] > 0.5
             lift = float(np.mean(clip.final[planted, joint, 1] - positions[planted, joint, 1]))
@@ -696,7 +698,7 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
             "refine_hop": 8, "refine_mode": "delta", "smooth_sigma_frames": 3.0}  # fmt: skip
     save_trained(tmp_path / "m.npz", gen.eval(), ref.eval(), meta)
     model = stylize.load_model(tmp_path / "m.npz")
-    offline = stylize.stylize_clip(model, positions, FPS, "tired", fix_feet=False, posture="keep")
+    offline = stylize.stylize_clip(model, positions, FPS, "tired", StylizeOptions(fix_feet=False, posture="keep"))
     stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
     assert stream.latency == 16 + 16 + 9  # facing window, refine window, low-pass radius (frames)
     out, delays = [], []
@@ -716,7 +718,7 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
         stream.push(positions[0])
     # A long stream (the clip four times over) keeps a bounded window of frames and still equals offline.
     looped = np.concatenate([positions + [2.0 * k, 0.0, 0.0] for k in range(4)])
-    offline = stylize.stylize_clip(model, looped, FPS, "tired", fix_feet=False, posture="keep")
+    offline = stylize.stylize_clip(model, looped, FPS, "tired", options=StylizeOptions(fix_feet=False, posture="keep"))
     stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
     out = [f for frame in looped for f in stream.push(frame)] + stream.flush()
     assert stream.frames_held <= 256 < len(looped)

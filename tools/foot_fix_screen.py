@@ -2,8 +2,8 @@
 
 The neutral walks and turns of one split, stylised into every style of each model; the network runs once per
 clip, then every setting of the foot fix's height margin (``footfix.fix_foot_contacts(lift_margin_m=...)``) is
-applied to the same output. Contacts kept is the evaluation's metric (``features.contacts_kept``). The stop-24
-margin (1 cm) was chosen with this on val (docs/results.md, "Feet on the input's floor").
+applied to the same output. Contacts kept is the evaluation's metric (``features.contacts_kept``). The
+margin (1 cm) was chosen with this on val (docs/results.md, "Tried and dropped").
 
     python tools/foot_fix_screen.py --split val --model results/models/gan_full.npz \
         --model results/seeds/1/models/gan_full.npz --model results/seeds/2/models/gan_full.npz

@@ -216,7 +216,7 @@ def seed_table(per_seed: Mapping[int, Sequence[Mapping]], confidence: float = 0.
     for method, group in keys:
         row: dict = {"method": method, "group": group, "seeds": len(per_seed)}
         for col in HEADLINE_COLUMNS[3:]:
-            # .get: a seed evaluated before a column existed (contacts_kept, stop 24) gives n/a, not an error
+            # .get: a seed evaluated before a column existed (e.g. contacts_kept) gives n/a, not an error
             values = finite([r.get(col) for rows in per_seed.values() for r in rows
                              if r["method"] == method and r["group"] == group])  # fmt: skip
             row[col] = float(values.mean()) if values.size else math.nan
@@ -284,7 +284,7 @@ def write_seed_summary(eval_dirs: Sequence[Path], seeds: Sequence[int], summary_
     write_text(summary_md, "\n".join(text))
 
 
-#: The per-style goals over seeds (issue 12): every style's mean SRA and pose-only SRA, and no style's pose-only
+#: The per-style goals over seeds: every style's mean SRA and pose-only SRA, and no style's pose-only
 #: SRA below the mean-offset baseline's.
 PER_STYLE_GOALS = {"SRA": 0.80, "SRA_pose": 0.70}
 SEED_STYLE_COLUMNS = ("style", "method", "seeds", "SRA", "SRA_pose", "FMD_vs_identity", "SRA_seeds", "SRA_pose_seeds",

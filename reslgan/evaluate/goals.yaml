@@ -12,7 +12,7 @@
 #   goal        how the goal reads (the README and the tables quote it)
 # The per-action CRA, lean and heading goals ask that a turn stay the same turn (walk, turn left, turn right and
 # run each on its own, ``reslgan.evaluate.actions``; lean and heading: ``reslgan.evaluate.turns``).
-# The style goals are issue 12's (overall SRA >= 0.90, pose-only >= 0.85; per style the seed summary asks
+# The style goals (overall SRA >= 0.90, pose-only >= 0.85; per style the seed summary asks
 # SRA >= 0.80 and pose-only >= 0.70, see aggregate.PER_STYLE_GOALS).
 #   unit        how the value is shown: "%" (a share, shown x 100), "cm" (metres, shown x 100), "m", "x", "°", ""
 goals:

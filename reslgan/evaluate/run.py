@@ -46,6 +46,7 @@ from reslgan.evaluate.report import EvaluationSummary, MotionSample, csv_text, s
 from reslgan.evaluate.report import verdict_method as report_method
 from reslgan.evaluate.select import data_counts, real_clips, select_inputs
 from reslgan.inference import stylize
+from reslgan.inference.options import StylizeOptions
 from reslgan.inference.stylize import StylizedClip
 from reslgan.models import TrainedModel, TrainedRefine, load_refine, load_trained, resolve_device, torch_threads
 from reslgan.pace import action_group
@@ -289,8 +290,8 @@ class _Evaluation:
                     seed=self.seed + k,
                 )  # fmt: skip
                 return stylize.finish_clip(positions, feat.decode(out, fps, clip.start), fps, fix_feet=fix_feet)
-            return stylize.stylize_clip(self.trained[method], positions, fps, style, fix_feet=fix_feet,
-                                        strength=strength, pace=pace, posture=posture_mode)  # fmt: skip
+            options = StylizeOptions(fix_feet=fix_feet, strength=strength, pace=pace, posture=posture_mode)
+            return stylize.stylize_clip(self.trained[method], positions, fps, style, options)
 
         self._produce = produce
         return produce

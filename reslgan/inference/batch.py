@@ -14,11 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from reslgan.inference.engine import TrainedModel
-from reslgan.inference.output import check_strength
+from reslgan.inference.options import DEFAULT, StylizeOptions
 from reslgan.inference.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
-from reslgan.own_rig import check_rig
-from reslgan.pace import pace_factor
-from reslgan.posture import check_posture
 from reslgan.release import resolve_model
 
 #: Inputs per ``stylize_files`` call: enough clips for the batched networks, few enough to keep memory small.
@@ -36,6 +33,11 @@ class BatchResult:
     @property
     def frames(self) -> int:
         return sum(r.frames for r in self.reports)
+
+    @property
+    def motion_seconds(self) -> float:
+        """How long the written motion plays, summed over the files (each at its own frame rate)."""
+        return sum(r.frames / r.fps for r in self.reports)
 
 
 def collect_inputs(paths: list[str | os.PathLike]) -> tuple[list[Path], list[tuple[str, str]]]:
@@ -69,12 +71,10 @@ def output_paths(inputs: list[Path], styles: list[str], out_dir: Path) -> dict[t
 
 
 def _stylize_chunk(
-    model: TrainedModel, jobs: list[FileJob], skeleton: str | os.PathLike, fps: float | None, fix_feet: bool,
-    strength: float, pace: str | float, posture: str, rig: str,
-) -> tuple[list[StylizeReport], list[tuple[str, str]]]:  # fmt: skip
+    model: TrainedModel, jobs: list[FileJob], options: StylizeOptions
+) -> tuple[list[StylizeReport], list[tuple[str, str]]]:
     """``stylize_files`` of a chunk of inputs: the reports, and (input, one-line message) per failed input."""
-    done, failed = stylize_files(model, jobs, skeleton=skeleton, fps=fps, fix_feet=fix_feet, strength=strength,
-                                 pace=pace, posture=posture, rig=rig)  # fmt: skip
+    done, failed = stylize_files(model, jobs, options)
     messages = []
     for path, exc in failed:
         message = " ".join(str(exc).split())
@@ -100,40 +100,29 @@ def stylize_batch(
     styles: list[str],
     inputs: list[str | os.PathLike],
     out_dir: str | os.PathLike,
+    options: StylizeOptions = DEFAULT,
     *,
-    skeleton: str | os.PathLike = "auto",
-    fps: float | None = None,
-    fix_feet: bool = True,
     progress: bool = True,
     on_error=None,
     jobs: int = 1,
-    strength: float = 1.0,
-    pace: str | float = "keep",
-    posture: str = "drop",
-    rig: str = "own",
 ) -> BatchResult:
-    """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``.
+    """Stylise many BVH files (files or folders) into every style: ``OUTDIR/<style>/<input name>.bvh``, as
+    ``options`` say (``StylizeOptions``: each input on its own rig by default).
 
-    ``model``: a loaded model or a model file (None: the bundled model). One model load per process; each input is
-    read and retargeted once for all its styles, and ``CHUNK`` inputs go through the networks together. ``jobs`` > 1
-    runs that many worker processes (each loading the model file once): every input is independent, so the files
-    are the same for any ``jobs``. The workers are spawned, so a script that calls this with ``jobs`` > 1 needs the
-    usual ``if __name__ == "__main__":`` guard (the CLI and the workflow script have it). A bad input (unreadable
-    BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it happens, and in
-    ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never leaves a
-    half-written output. Unknown styles and a strength outside [0, 2] fail before any work. ``rig``: write on each
-    input's own rig (default) or the canonical skeleton (``stylize_file``).
+    ``model``: a loaded model or a model file (None: the bundled model), loaded once here and once per worker.
+    Each input is read and retargeted once for all its styles, and ``CHUNK`` inputs go through the networks
+    together. ``jobs`` > 1 runs that many worker processes (each loading the model file once): every input is
+    independent, so the files are the same for any ``jobs``. The workers are spawned, so a script that calls this
+    with ``jobs`` > 1 needs the usual ``if __name__ == "__main__":`` guard (the CLI and the workflow script have
+    it). A bad input (unreadable BVH, unknown skeleton, too short) is reported (``on_error(input, message)`` as it
+    happens, and in ``failed``) and skipped; the rest finish. Every file is written atomically, so a failure never
+    leaves a half-written output. Unknown styles fail before any work.
     """
     t_start = time.perf_counter()
     model_path = None if isinstance(model, TrainedModel) else resolve_model(model)
     loaded = load_model(model_path) if model_path is not None else model
     for style in styles:
         check_style(loaded, style)
-    check_strength(strength)
-    for style in styles:
-        pace_factor(pace, style, loaded.paces)
-    check_posture(posture)
-    check_rig(rig)
     files, bad = collect_inputs(list(inputs))
     result = BatchResult(failed=list(bad))
     for item in bad:
@@ -142,7 +131,7 @@ def stylize_batch(
     targets = output_paths(files, styles, Path(out_dir))
     jobs_ = [FileJob(path, {s: targets[(path, s)] for s in styles}) for path in files]
     chunk = max(1, min(CHUNK, -(-len(jobs_) // max(1, int(jobs)))))  # every worker gets work
-    tasks = [(jobs_[k : k + chunk], skeleton, fps, fix_feet, strength, pace, posture, rig)
+    tasks = [(jobs_[k : k + chunk], options)
              for k in range(0, len(jobs_), chunk)]  # fmt: skip
     bar = _progress(len(files) * len(styles), progress)
 
@@ -200,14 +189,12 @@ def stylize_library(
     model_path: str | os.PathLike | None,
     inputs: list[str | os.PathLike],
     out_dir: str | os.PathLike,
+    options: StylizeOptions = DEFAULT,
     *,
     styles: list[str] | None = None,
-    skeleton: str | os.PathLike = "auto",
-    fix_feet: bool = True,
     on_bad_input: str = "skip",
     progress: bool = True,
     jobs: int = 1,
-    rig: str = "own",
 ) -> BatchResult:
     """The workflow's batch stylization: ``stylize_batch`` into ``out_dir``, plus ``index.tsv`` (one row per
     written file) and ``rejects.tsv`` (file, stage, reason). ``styles`` None: every style of the model.
@@ -226,8 +213,8 @@ def stylize_library(
         if on_bad_input == "fail":
             raise ValueError(f"stylize failed (on_bad_input: fail): {message}")
 
-    result = stylize_batch(model_path, list(styles or model.styles), inputs, out, skeleton=skeleton,
-                           fix_feet=fix_feet, progress=progress, on_error=fail_fast, jobs=jobs, rig=rig)  # fmt: skip
+    result = stylize_batch(model if jobs == 1 else model_path, list(styles or model.styles), inputs, out, options,
+                           progress=progress, on_error=fail_fast, jobs=jobs)  # fmt: skip
     rows = [{k: getattr(r, k) for k in LIBRARY_FIELDS} for r in result.reports]
     write_tsv(out / "index.tsv", rows, LIBRARY_FIELDS)
     write_tsv(out / "rejects.tsv", [{"file": f, "stage": "stylize", "reason": m} for f, m in result.failed],

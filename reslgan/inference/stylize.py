@@ -22,16 +22,16 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from reslgan.inference.engine import TrainedModel
-from reslgan.inference.output import check_strength
+from reslgan.inference.options import DEFAULT, StylizeOptions
 from reslgan.pace import pace_factor, warp
-from reslgan.posture import check_posture, offset_size, performer_posture
+from reslgan.posture import offset_size, performer_posture
 from reslgan.release import resolve_model
 from reslgan.skeleton import CANONICAL
 
@@ -203,35 +203,28 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
 
 
 def stylize_clips(
-    model: TrainedModel,
-    clips: list[np.ndarray],
-    fps: float,
-    styles: list[str],
-    *,
-    fix_feet: bool = True,
-    strength: float = 1.0,
-    pace: str | float = "keep",
-    posture: str = "drop",
+    model: TrainedModel, clips: list[np.ndarray], fps: float, styles: list[str], options: StylizeOptions = DEFAULT,
 ) -> list[StylizedClip]:
     """Stylise canonical clips (each (T_i, 21, 3), at the model's ``fps``), clip i into ``styles[i]``, the
     networks running on all of them together (``TrainedModel.stylize_many``); see ``finish_clip``.
 
-    ``strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``pace``: ``keep`` the
-    input's timing, ``style`` the style's walking pace, or a playback speed: G runs at the performer's own pace, and
-    its output and the input are then time-warped as a whole (``reslgan.pace``), so a clip's ``input`` is the warped
-    one and its frame count may change; the foot fix follows the warped input. ``posture``:
-    ``drop`` (default) takes the input performer's own posture (``posture.performer_posture``) off its pose before
-    G, so the output stands as the style does; ``keep`` adds the style's change to the input's own posture. The
-    dropped posture is part of the change the strength scales (strength 0 is still the input exactly)."""
+    ``options.strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``options.pace``:
+    ``keep`` the input's timing, ``style`` the style's walking pace, or a playback speed: G runs at the performer's
+    own pace, and its output and the input are then time-warped as a whole (``reslgan.pace``), so a clip's
+    ``input`` is the warped one and its frame count may change; the foot fix follows the warped input.
+    ``options.posture``: ``drop`` (default) takes the input performer's own posture (``posture.performer_posture``)
+    off its pose before G, so the output stands as the style does; ``keep`` adds the style's change to the input's
+    own posture. The dropped posture is part of the change the strength scales (strength 0 is still the input
+    exactly)."""
     from reslgan import features
 
     for style in styles:
         check_style(model, style)
-    strength = check_strength(strength)
+    strength, fix_feet = options.strength, options.fix_feet
     inputs = [_check_clip(p, fps, model.fps) for p in clips]
-    factors = [pace_factor(pace, s, model.paces) for s in styles]
+    factors = [pace_factor(options.pace, s, model.paces) for s in styles]
     feats = [features.encode(p, fps) for p in inputs]
-    offsets = [performer_posture(f, model.reference, posture) for f in feats]
+    offsets = [performer_posture(f, model.reference, options.posture) for f in feats]
     outs = model.stylize_many([_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)], list(styles),
                               strength)  # fmt: skip
     if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike
@@ -258,30 +251,24 @@ def _shift_pose(features: np.ndarray, offset: np.ndarray | None, scale: float) -
 
 
 def stylize_clip(
-    model: TrainedModel, positions: np.ndarray, fps: float, style: str, *, fix_feet: bool = True,
-    strength: float = 1.0, pace: str | float = "keep", posture: str = "drop",
-) -> StylizedClip:  # fmt: skip
+    model: TrainedModel, positions: np.ndarray, fps: float, style: str, options: StylizeOptions = DEFAULT
+) -> StylizedClip:
     """Stylise canonical positions (T, 21, 3) at the model's ``fps``: ``stylize_clips`` of one clip."""
-    return stylize_clips(model, [positions], fps, [style], fix_feet=fix_feet, strength=strength, pace=pace,
-                         posture=posture)[0]  # fmt: skip
+    return stylize_clips(model, [positions], fps, [style], options)[0]
 
 
 def stylize_positions(
-    model: TrainedModel,
-    positions: np.ndarray,
-    fps: float,
-    style: str,
-    *,
-    fix_feet: bool = True,
+    model: TrainedModel, positions: np.ndarray, fps: float, style: str, options: StylizeOptions = DEFAULT, *,
     canonical: bool = True,
-    posture: str = "drop",
-) -> np.ndarray:
+) -> np.ndarray:  # fmt: skip
     """Stylised positions (T, 21, 3) of canonical input positions at the model's ``fps``.
 
-    ``canonical=True`` (default): on the canonical skeleton, exactly what ``stylize_file`` exports;
-    ``False``: the decoded network output as it is (bone lengths not fixed; ``fix_feet`` ignored).
+    ``canonical=True`` (default): on the canonical skeleton, exactly what ``stylize_file`` exports with
+    ``rig="canonical"``; ``False``: the decoded network output as it is (bone lengths not fixed, no foot fix).
     """
-    clip = stylize_clip(model, positions, fps, style, fix_feet=fix_feet and canonical, posture=posture)
+    if not canonical:
+        options = replace(options, fix_feet=False)
+    clip = stylize_clip(model, positions, fps, style, options)
     return clip.final if canonical else clip.raw
 
 
@@ -295,43 +282,44 @@ def read_input(
     return result, result.dropped_tpose
 
 
-def output_motion(clip: StylizedClip, model_fps: float, target: Retargeted, *, rig: str = "own",
-                  out_fps: float | None = None) -> Motion:  # fmt: skip
+def output_motion(
+    clip: StylizedClip, model_fps: float, target: Retargeted, options: StylizeOptions = DEFAULT
+) -> Motion:
     """The final motion of ``clip`` as a clip to write: on the rig of ``target`` (the input it was made from)
-    at the input's frame time (``rig="own"``), or on the canonical skeleton (Euler ZYX) at the model's rate;
-    ``out_fps`` resamples either."""
+    at the input's frame time (``options.rig == "own"``), or on the canonical skeleton (Euler ZYX) at the model's
+    rate; ``options.fps`` resamples either."""
     from reslgan.kinematics import resample
     from reslgan.motion import from_quaternions
-    from reslgan.own_rig import check_rig, on_own_rig
+    from reslgan.own_rig import on_own_rig
 
     source = target.rig.motion.source if target.rig is not None else ""
-    if check_rig(rig) == "own":
+    if options.rig == "own":
         return on_own_rig(target, clip.quats, clip.root, clip.input, model_fps, factor=clip.pace_factor,
-                          out_fps=out_fps)  # fmt: skip
+                          out_fps=options.fps)  # fmt: skip
     motion = clip.motion(model_fps, source=source)
-    out_fps = float(out_fps or model_fps)
+    out_fps = float(options.fps or model_fps)
     if abs(out_fps - model_fps) > 1e-6 * out_fps:
         quats, root = resample(clip.quats, clip.root, model_fps, out_fps)
         motion = from_quaternions(CANONICAL, quats, root, out_fps, order="ZYX", source=source)
     return motion
 
 
-
 def clip_report(
     clip: StylizedClip, motion: Motion, target: Retargeted, dropped: bool, style: str, in_bvh: Path, out_bvh: Path,
-    model_fps: float, fix_feet: bool, seconds: float, previews: list[str], rig: str = "own",
+    model_fps: float, options: StylizeOptions, seconds: float,
 ) -> StylizeReport:  # fmt: skip
     from reslgan import features
 
     return StylizeReport(
-        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, rig=rig, joints=motion.n_joints,
+        input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, rig=options.rig,
+        joints=motion.n_joints,
         frames=motion.n_frames,
         fps=float(motion.fps), seconds=seconds, raw_bone_error_m=bone_length_error(clip.raw),
         skating_input=features.skating(clip.input, model_fps)[0],
         skating_before=features.skating(clip.projected, model_fps)[0],
-        skating_after=features.skating(clip.final, model_fps)[0] if fix_feet else None,
+        skating_after=features.skating(clip.final, model_fps)[0] if options.fix_feet else None,
         contacts_kept=features.contacts_kept(clip.input, clip.final, model_fps), dropped_tpose=dropped,
-        posture_m=None if clip.dropped_posture is None else offset_size(clip.dropped_posture), previews=previews,
+        posture_m=None if clip.dropped_posture is None else offset_size(clip.dropped_posture),
     )  # fmt: skip
 
 
@@ -344,26 +332,22 @@ class FileJob:
 
 
 def stylize_files(
-    model: TrainedModel, jobs: list[FileJob], *, skeleton: str | os.PathLike = "auto", fps: float | None = None,
-    fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0, pace: str | float = "keep",
-    posture: str = "drop", rig: str = "own",
-) -> tuple[list[tuple[StylizedClip, StylizeReport]], list[tuple[Path, Exception]]]:  # fmt: skip
+    model: TrainedModel, jobs: list[FileJob], options: StylizeOptions = DEFAULT
+) -> tuple[list[tuple[StylizedClip, StylizeReport]], list[tuple[Path, Exception]]]:
     """read -> ``stylize_clips`` -> ``output_motion`` -> BVH for many inputs, each into its styles, the networks
-    running on all of them at once. Returns (clip, report) per written file and (input, error) per input that failed (an
-    unreadable BVH, an unknown skeleton, a clip too short): one bad input never stops the others."""
+    running on all of them at once. Returns (clip, report) per written file and (input, error) per input that
+    failed (an unreadable BVH, an unknown skeleton, a clip too short): one bad input never stops the others."""
     from reslgan import bvh
     from reslgan.bvh import BVHError
-    from reslgan.own_rig import check_rig
     from reslgan.retarget import RetargetError
 
-    check_rig(rig)
     expected = (BVHError, RetargetError, ValueError, OSError)
     failed: list[tuple[Path, Exception]] = []
     read: list[tuple[FileJob, Retargeted, bool, float]] = []
     for job in jobs:
         t0 = time.perf_counter()
         try:
-            target, dropped = read_input(job.input, model.fps, skeleton=skeleton, fps_in=fps_in)
+            target, dropped = read_input(job.input, model.fps, skeleton=options.skeleton, fps_in=options.fps_in)
             _check_clip(target.positions, model.fps, model.fps)
         except expected as exc:
             failed.append((job.input, exc))
@@ -371,8 +355,7 @@ def stylize_files(
         read.append((job, target, dropped, time.perf_counter() - t0))
     items = [(k, style) for k, (job, *_) in enumerate(read) for style in job.outputs]
     t0 = time.perf_counter()
-    clips = stylize_clips(model, [read[k][1].positions for k, _ in items], model.fps, [s for _, s in items],
-                          fix_feet=fix_feet, strength=strength, pace=pace, posture=posture)  # fmt: skip
+    clips = stylize_clips(model, [read[k][1].positions for k, _ in items], model.fps, [s for _, s in items], options)
     share = (time.perf_counter() - t0) / max(1, len(items))  # the batched network time, shared out per file
     done: list[tuple[StylizedClip, StylizeReport]] = []
     bad: set[int] = set()
@@ -383,7 +366,7 @@ def stylize_files(
         t1 = time.perf_counter()
         out = job.outputs[style]
         try:
-            motion = output_motion(clip, model.fps, target, rig=rig, out_fps=fps)
+            motion = output_motion(clip, model.fps, target, options)
             out.parent.mkdir(parents=True, exist_ok=True)
             bvh.write(motion, out)
         except expected as exc:
@@ -391,8 +374,8 @@ def stylize_files(
             bad.add(k)
             continue
         seconds = time.perf_counter() - t1 + share + t_read / len(job.outputs)
-        done.append((clip, clip_report(clip, motion, target, dropped, style, job.input, out, model.fps, fix_feet,
-                                       seconds, [], rig)))  # fmt: skip
+        done.append((clip, clip_report(clip, motion, target, dropped, style, job.input, out, model.fps, options,
+                                       seconds)))  # fmt: skip
     return done, failed
 
 
@@ -401,49 +384,27 @@ def stylize_file(
     style: str,
     in_bvh: str | os.PathLike,
     out_bvh: str | os.PathLike,
+    options: StylizeOptions = DEFAULT,
     *,
-    skeleton: str | os.PathLike = "auto",
-    fps: float | None = None,
-    fps_in: float | None = None,
-    fix_feet: bool = True,
     preview: str | os.PathLike | None = None,
     model: TrainedModel | None = None,
-    strength: float = 1.0,
-    pace: str | float = "keep",
-    posture: str = "drop",
-    rig: str = "own",
 ) -> StylizeReport:
-    """Stylise one BVH file into ``out_bvh`` (written atomically): on the input's own rig (``rig="own"``,
-    default: its joints, OFFSETs, CHANNELS and frame time) or the canonical 21-joint skeleton (Euler ZYX).
-
-    skeleton: 'auto', a family name or a joint-map YAML (as in the data stage). fps: the output's frame
-    rate (default the input's on its own rig, the model's on the canonical one; the model itself always runs at
-    its training rate). fps_in: the input's
-    true capture rate when its Frame Time is wrong (CMU trials captured at 60 fps whose BVH says 120).
-    fix_feet: pin the feet during the input's contacts (default on). preview: also write a side-by-side
-    GIF (input | output). ``model_path`` None: the bundled model. ``model``: an already loaded model (then
-    ``model_path`` is only named in messages). strength: how much of the style's change to apply (0: the input,
-    1: the model, up to 2). pace: keep (default), style or a playback speed (``reslgan.pace``). posture: drop
-    (default) or keep the input performer's own posture (``stylize_clips``). Raises BVHError for an unreadable
-    BVH, RetargetError for an unknown skeleton, ValueError for an unknown style or a file that is not a model.
+    """Stylise one BVH file into ``out_bvh`` (written atomically), as ``options`` say (``StylizeOptions``): on
+    the input's own rig by default (its joints, OFFSETs, CHANNELS and frame time) or the canonical 21-joint
+    skeleton (Euler ZYX). preview: also write a side-by-side GIF (input | output). ``model_path`` None: the
+    bundled model. ``model``: an already loaded model (then ``model_path`` is only named in messages). Raises
+    BVHError for an unreadable BVH, RetargetError for an unknown skeleton, ValueError for an unknown style or a
+    file that is not a model.
     """
     t0 = time.perf_counter()
     model = load_model(model_path) if model is None else model
     check_style(model, style)  # fail before reading the BVH
-    check_strength(strength)
-    pace_factor(pace, style, model.paces)
-    check_posture(posture)
-    from reslgan.own_rig import check_rig
-
-    check_rig(rig)
     if preview is not None:
         from reslgan.preview import preview_targets
 
         preview_targets(preview)  # an unwritable preview path fails before any work
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
-    done, failed = stylize_files(model, [FileJob(in_bvh, {style: out_bvh})], skeleton=skeleton, fps=fps,
-                                 fps_in=fps_in, fix_feet=fix_feet, strength=strength, pace=pace,
-                                 posture=posture, rig=rig)  # fmt: skip
+    done, failed = stylize_files(model, [FileJob(in_bvh, {style: out_bvh})], options)
     if failed:
         raise failed[0][1]
     clip, report = done[0]
@@ -457,17 +418,15 @@ def stylize_file(
 
 
 def stylize_motion(
-    model: TrainedModel, motion: Motion, style: str, *, skeleton: str | os.PathLike = "auto",
-    fps: float | None = None, fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0,
-    pace: str | float = "keep", posture: str = "drop", rig: str = "own",
-) -> tuple[Motion, StylizedClip]:  # fmt: skip
+    model: TrainedModel, motion: Motion, style: str, options: StylizeOptions = DEFAULT
+) -> tuple[Motion, StylizedClip]:
     """``stylize_file`` for a clip already in memory (a tool that holds a ``Motion``, e.g. read from a scene):
-    the stylised clip, on its own rig or the canonical one as ``rig`` says, and every stage of it on the
+    the stylised clip, on its own rig or the canonical one as ``options.rig`` says, and every stage of it on the
     canonical skeleton. Same options, defaults and errors as ``stylize_file``."""
     from reslgan.retarget import canonical_clip
 
     check_style(model, style)
-    target = canonical_clip(motion, skeleton, model.fps, fps_in)
+    target = canonical_clip(motion, options.skeleton, model.fps, options.fps_in)
     clip = stylize_clips(model, [_check_clip(target.positions, model.fps, model.fps)], model.fps, [style],
-                         fix_feet=fix_feet, strength=strength, pace=pace, posture=posture)[0]  # fmt: skip
-    return output_motion(clip, model.fps, target, rig=rig, out_fps=fps), clip
+                         options)[0]  # fmt: skip
+    return output_motion(clip, model.fps, target, options), clip

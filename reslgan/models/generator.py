@@ -106,20 +106,3 @@ class Generator(nn.Module):
         if self.n_out == x.shape[-1]:
             return x + delta
         return torch.cat([x[..., : self.n_out] + delta * self.change_mask, x[..., self.n_out :]], dim=-1)
-
-    def step(self, x: torch.Tensor, style: torch.Tensor, state: list | None = None) -> tuple[torch.Tensor, list]:
-        """``forward`` for the next frames of a stream: ``x`` (B, t, 66) continuing the clip whose LSTM states are
-        ``state`` (None at the start); returns the output (B, t, 66) and the states after it. Every layer is
-        causal, so stepping a clip through frame by frame gives ``forward`` of the whole clip."""
-        state = state or [None] * (2 + len(self.transfer.layers))  # encoder, transfer layers, decoder
-        new = []
-        h, s = self.enc_lstm(self.enc_linear(x), state[0])
-        new.append(s)
-        h = h + self.style_embedding(style)[:, None, :]
-        for k, lstm in enumerate(self.transfer.layers):
-            y, s = lstm(h, state[1 + k])
-            h = h + y
-            new.append(s)
-        y, s = self.dec_lstm(h, state[-1])
-        new.append(s)
-        return self._add(x, self.dec_linear(y) + self.posture_prior[style][:, None, :]), new

@@ -29,7 +29,7 @@ no_feet:
   gan: {weights: {foot_contact: 0.0, foot_height: 0.0}}
 no_smooth:
   inference: {smooth_sigma_frames: 0.0}
-# the posture-style switches (issue 12), one at a time
+# the posture-style switches, one at a time
 no_prior:
   generator: {posture_prior: none}
 no_ema:

@@ -11,7 +11,7 @@ so a known style's output cannot change (a test holds it), and a few clips canno
   offset does (cosine; ``init="nearest"``, the default; ``"mean"``: the mean of the known styles' rows, and the
   fallback for a model without a posture prior). Why nearest: from the mean of the known rows, youthful added to
   the shared base without it (10 clips, draws 0 and 1) read pose-only youthful on 0.56 and 0.67 of the val
-  walks; started from the nearest known style's rows, 0.89 and 0.89 (docs/results.md, stop 23).
+  walks; started from the nearest known style's rows, 0.89 and 0.89 (docs/results.md, "Tried and dropped").
   Why the posture row is fixed: learnt at the embedding's rate, the posture row drifted from the clips' offset
   (cosine 0.98 to the style's offset over all its train clips) to
   0.79-0.89 and grew by half; on the val split (3 clips, 3 draws, docs/results.md) a fixed row raised feminine's
