@@ -52,7 +52,7 @@ eval: $(STAMP)
 
 # make release-model: train (if needed) and write the release model (results/release/model.npz) of RELEASE_CONFIG
 # (default config.yaml: the public files; config/shared.yaml reads the same files from ../shared/mocap);
-# make bundle-model: copy it into the package as the model stylize uses without --model (reslgan/release/model.npz).
+# make bundle-model: copy it into the package as the model stylize uses without --model (reslgan/inference/model.npz).
 RELEASE_CONFIG ?= config.yaml
 
 release-model: $(STAMP)
@@ -60,7 +60,7 @@ release-model: $(STAMP)
 
 bundle-model:
 	test -f results/release/model.npz || { echo "no results/release/model.npz: run make release-model first"; exit 2; }
-	cp results/release/model.npz reslgan/release/model.npz
+	cp results/release/model.npz reslgan/inference/model.npz
 
 # make blender-addon: dist/reslgan_blender.zip, the Blender add-on (4.2+; docs/blender.md): the add-on, the inference
 # part of reslgan, the bundled model and PyYAML, nothing Blender's Python lacks (tools/build_blender_addon.py).

@@ -2,7 +2,7 @@
 # Run `snakemake -j2 results/eval` (or `make eval`); overlays: --configfile config/ci.yaml | config/shared.yaml.
 from snakemake.utils import min_version
 
-from reslgan.config import workflow_config
+from reslgan.common.config import workflow_config
 
 min_version("9")
 
@@ -10,7 +10,7 @@ min_version("9")
 configfile: "config.yaml"
 
 
-# Defaults, types and checks come from reslgan/presets/*.yaml (the schema, workflow/schemas/config.schema.yaml, is
+# Defaults, types and checks come from reslgan/common/presets/*.yaml (the schema, workflow/schemas/config.schema.yaml, is
 # generated from them): command-line values are typed by it, then the whole config is validated before any job.
 config.update(workflow_config(config))
 

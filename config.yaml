@@ -1,11 +1,11 @@
 # Your settings for the reslgan workflow: set here only what you change. Every key, its default and its type is
-# in reslgan/presets/workflow.yaml (data, split, resources, batch `stylize`), reslgan/presets/default.yaml (`train`)
-# and reslgan/presets/evaluate.yaml (`evaluate`); an unknown key or a wrong type stops the run before any job.
+# in reslgan/common/presets/workflow.yaml (data, split, resources, batch `stylize`), reslgan/common/presets/default.yaml (`train`)
+# and reslgan/common/presets/evaluate.yaml (`evaluate`); an unknown key or a wrong type stops the run before any job.
 # Overlays (merged over this file): --configfile config/ci.yaml (tiny, synthetic), config/shared.yaml (the same
 # files read from ../shared/mocap), config/cmu.yaml (a CMU selection only, free for any use), config/paper.yaml
 # (the paper's training settings, for a GPU).
 # As set here: the files the README's headline is measured on, fetched from the public repositories they came from
-# (pinned in reslgan/presets/public_mocap.tsv; `download.github_raw` points at a mirror), the default CPU preset.
+# (pinned in reslgan/common/presets/public_mocap.tsv; `download.github_raw` points at a mirror), the default CPU preset.
 # Almost all of them are Bandai Namco Research data under CC BY-NC 4.0 (non-commercial use only), and so is a model
 # trained on them.
 source: public

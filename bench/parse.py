@@ -1,15 +1,15 @@
-"""Benchmark ``reslgan.bvh`` on the shared mocap set: against ``np.fromstring`` on the same bytes, and bvhio.
+"""Benchmark ``reslgan.mocap.bvh`` on the shared mocap set: against ``np.fromstring`` on the same bytes, and bvhio.
 
 Run: ``.venv/bin/python bench/parse.py [--limit N] [--reps R]``. Every figure is the sum over files of
 each file's best of R runs (the sandbox shares its 2 cores, so best-of filters out other processes);
 the compared calls are interleaved file by file so background load hits both sides alike.
 
-1. ``reslgan.bvh.parse`` (bytes in memory) and ``reslgan.bvh.read`` (from the page cache) over every
+1. ``reslgan.mocap.bvh.parse`` (bytes in memory) and ``reslgan.mocap.bvh.read`` (from the page cache) over every
    file, against ``np.fromstring(motion_block, sep=" ")`` on the same files' motion blocks (goal >= 0.6x).
-2. ``reslgan.bvh.read`` against ``bvhio.readAsBvh`` on a subset spread across folders (goal: >= 6x faster).
+2. ``reslgan.mocap.bvh.read`` against ``bvhio.readAsBvh`` on a subset spread across folders (goal: >= 6x faster).
 3. Ours read + FK + retarget + features against ``bvhio.readAsHierarchy`` on that subset (goal >= 20x).
-4. ``reslgan.bvh.dumps`` output speed.
-5. The ``reslgan.rotations`` kernels kept in numpy, against the fastest scipy ``Rotation`` call that does
+4. ``reslgan.mocap.bvh.dumps`` output speed.
+5. The ``reslgan.mocap.rotations`` kernels kept in numpy, against the fastest scipy ``Rotation`` call that does
    the same, at the retarget path's shapes (600 frames, 22 joints): the reason they are not scipy.
 """
 
@@ -29,7 +29,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from reslgan import bvh  # noqa: E402
+from reslgan.mocap import bvh  # noqa: E402
 
 CANDIDATES = (Path("/work/shared/mocap"), REPO.parent / "shared" / "mocap")
 _FRAME_TIME = re.compile(rb"^[ \t]*Frame\s+Time[^\n]*\n", re.MULTILINE)
@@ -90,16 +90,16 @@ def spread_subset(relpaths: list[str], n: int) -> list[str]:
 def pipelines() -> dict[str, Callable[[Path], object]]:
     """Ours read + FK (+ retarget + features), or as much of it as exists (other modules are optional)."""
     try:
-        from reslgan.kinematics import motion_positions
+        from reslgan.mocap.kinematics import motion_positions
     except ImportError as exc:
-        print(f"  (reslgan.kinematics not importable: {exc}; section 3 times parse only)")
+        print(f"  (reslgan.mocap.kinematics not importable: {exc}; section 3 times parse only)")
         return {"ours read only (NO FK/features yet)": bvh.read}
     out = {"ours read+FK (whole skeleton)": lambda path: motion_positions(bvh.read(path))}
     try:
-        from reslgan.features import encode
-        from reslgan.retarget import retarget
+        from reslgan.data.features import encode
+        from reslgan.mocap.retarget import retarget
     except ImportError as exc:
-        print(f"  (reslgan.retarget/features not importable: {exc}; no features line)")
+        print(f"  (reslgan.mocap.retarget/features not importable: {exc}; no features line)")
         return out
 
     def features(path: Path) -> object:
@@ -114,7 +114,7 @@ def rotation_kernels(reps: int) -> list[tuple[str, str, str, str]]:
     """Section 5: best-of-``reps`` time of each numpy kernel and of its scipy equivalent, interleaved."""
     from scipy.spatial.transform import Rotation, Slerp
 
-    from reslgan import rotations as rot
+    from reslgan.mocap import rotations as rot
 
     rng = np.random.default_rng(0)
     t, j = 600, 22
@@ -191,8 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     mb_block = sum(map(len, blocks)) / 1e6
     n1 = f"{len(datas)} ({mb_file:.1f} MB)"
     rows.append(("np.fromstring(motion block)", n1, f"{mb_block / t['fromstring']:.1f}", "1.00 (reference)"))
-    for name, what in (("parse", "reslgan.bvh.parse(bytes)"), ("parse (no header cache)", "  same, no header cache"),
-                       ("read", "reslgan.bvh.read(path)")):  # fmt: skip
+    for name, what in (("parse", "reslgan.mocap.bvh.parse(bytes)"),
+                       ("parse (no header cache)", "  same, no header cache"),
+                       ("read", "reslgan.mocap.bvh.read(path)")):  # fmt: skip
         ratio = f"{t['fromstring'] / t[name]:.2f}x  (goal >= 0.6x)"
         rows.append((what, n1, f"{mb_file / t[name]:.1f}", ratio))
 
@@ -209,13 +210,13 @@ def main(argv: list[str] | None = None) -> int:
         ours = pipelines()
         t = timed(subset, {
             "bvhio.readAsBvh": lambda path: bvhio.readAsBvh(str(path)),
-            "reslgan.bvh.read": bvh.read,
+            "reslgan.mocap.bvh.read": bvh.read,
             "bvhio.readAsHierarchy": lambda path: bvhio.readAsHierarchy(str(path)),
             **ours,
         }, args.bvhio_reps)  # fmt: skip
         rows.append(("bvhio.readAsBvh", n2, f"{mb_sub / t['bvhio.readAsBvh']:.1f}", "1.00 (reference)"))
-        speed = f"{t['bvhio.readAsBvh'] / t['reslgan.bvh.read']:.1f}x faster (goal >= 6x)"
-        rows.append(("reslgan.bvh.read", n2, f"{mb_sub / t['reslgan.bvh.read']:.1f}", speed))
+        speed = f"{t['bvhio.readAsBvh'] / t['reslgan.mocap.bvh.read']:.1f}x faster (goal >= 6x)"
+        rows.append(("reslgan.mocap.bvh.read", n2, f"{mb_sub / t['reslgan.mocap.bvh.read']:.1f}", speed))
         rows.append(("bvhio.readAsHierarchy", n2, f"{mb_sub / t['bvhio.readAsHierarchy']:.2f}", "1.00 (reference)"))
         for name in ours:
             speed = t["bvhio.readAsHierarchy"] / t[name]
@@ -225,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     motions = [bvh.read(path) for path in subset]
     t = timed(motions, {"dumps": bvh.dumps}, args.reps)
     mb_out = sum(len(bvh.dumps(m)) for m in motions) / 1e6
-    rows.append(("reslgan.bvh.dumps", f"{len(motions)} ({mb_out:.1f} MB out)", f"{mb_out / t['dumps']:.1f}", "-"))
+    rows.append(("reslgan.mocap.bvh.dumps", f"{len(motions)} ({mb_out:.1f} MB out)", f"{mb_out / t['dumps']:.1f}", "-"))
     kernels = rotation_kernels(max(20, args.reps))
 
     widths = [max(len(r[k]) for r in rows + [("what", "files", "MB/s", "ratio")]) for k in range(4)]
@@ -238,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def print_kernels(rows: list[tuple[str, str, str, str]]) -> None:
     """Section 5 as its own table (its columns are times, not the MB/s of sections 1-4)."""
-    print("\n5. numpy kernels of reslgan.rotations vs scipy Rotation (best of runs)")
+    print("\n5. numpy kernels of reslgan.mocap.rotations vs scipy Rotation (best of runs)")
     widths = [max(len(r[k]) for r in rows) for k in range(4)]
     for r in rows:
         print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)))

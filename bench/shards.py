@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from reslgan.shards import load_windows
+from reslgan.data.shards import load_windows
 
 
 def _write(path: Path, windows: np.ndarray, **options) -> float:

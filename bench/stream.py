@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from stylize import DEFAULT_CLIP, FPS, build_model, load_clip  # noqa: E402  (bench/stylize.py)
 
-from reslgan import features  # noqa: E402
+from reslgan.data import features  # noqa: E402
 from reslgan.inference import stylize  # noqa: E402
 from reslgan.inference.options import StylizeOptions  # noqa: E402
 from reslgan.inference.streaming import CrowdStreamer  # noqa: E402

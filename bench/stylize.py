@@ -26,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan import bvh, features
+from reslgan.data import features
 from reslgan.inference import stylize
-from reslgan.kinematics import positions_to_motion
+from reslgan.mocap import bvh
+from reslgan.mocap.kinematics import positions_to_motion
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CLIP = REPO.parent / "shared" / "mocap" / "cmu" / "mb2010" / "12_01.bvh"
@@ -39,8 +40,8 @@ def build_model(preset: str, feats: np.ndarray, styles: list[str], path: Path):
     """An untrained model with the preset's layer sizes, written by ``save_trained`` and read back (needs torch)."""
     import torch
 
-    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
     from reslgan.train import resolve_config
+    from reslgan.train.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
 
     cfg = resolve_config({"preset": preset})
     gen_cfg = GeneratorConfig(**cfg["generator"])
@@ -61,7 +62,8 @@ def load_clip(path: Path | None) -> tuple[np.ndarray, str, Path | None]:
     if path is not None and Path(path).is_file():
         target, _ = stylize.read_input(path, FPS)
         return target.positions, str(path), Path(path)
-    from reslgan import retarget, synthetic
+    from reslgan.data import synthetic
+    from reslgan.mocap import retarget
 
     motion = retarget.drop_tpose_frame(synthetic.generate_clip("neutral", "walk", seed=0, seconds=8.0))
     return retarget.retarget(motion, fps=FPS).positions, "synthetic neutral walk (8 s)", None

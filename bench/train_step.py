@@ -17,10 +17,10 @@ import time
 import numpy as np
 import torch
 
-from reslgan.models import RefineConfig, RefineNet
 from reslgan.train import resolve_config
 from reslgan.train.data import GanBatches, RefineBatches, WindowSet, load_window_set, target_styles
 from reslgan.train.gan import GanTrainer
+from reslgan.train.models import RefineConfig, RefineNet
 from reslgan.train.refine import refine_step
 
 STYLES = ("neutral", "tired", "zombie", "old")

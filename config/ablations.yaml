@@ -1,4 +1,4 @@
-# Overlay (after config/shared.yaml): the ablation table. Every GAN variant of reslgan/presets/variants.yaml on the
+# Overlay (after config/shared.yaml): the ablation table. Every GAN variant of reslgan/common/presets/variants.yaml on the
 # same data and refine net, evaluated side by side in results/ablations/eval. About 75 min on 2 cores.
 #   snakemake -j2 results/ablations/eval --configfile config/shared.yaml config/ablations.yaml
 results_dir: results/ablations

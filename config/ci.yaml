@@ -1,1 +1,1 @@
-../reslgan/presets/ci.yaml
+../reslgan/common/presets/ci.yaml

@@ -1,1 +1,1 @@
-../reslgan/presets/paper.yaml
+../reslgan/common/presets/paper.yaml

@@ -4,7 +4,7 @@
 #   reslgan features FILE.bvh --skeleton my-joint-map.yaml -o out.npz
 # or, in the workflow config, as the `skeleton` of a source (a path relative to the config).
 #
-# Rules (checked by reslgan.retarget.load_joint_map):
+# Rules (checked by reslgan.mocap.retarget.load_joint_map):
 #   - exactly these 21 keys, the canonical joint names; no others;
 #   - each value is a joint name of the source BVH (ROOT/JOINT name, case-sensitive),
 #     or "<joint>/end" for the End Site below that joint (e.g. a hand or toe tip);

@@ -3,8 +3,7 @@
 ``reslgan.stylize(IN, STYLE, OUT)`` stylises a BVH file as ``reslgan stylize`` does (``reslgan.api``).
 """
 
-__version__ = "0.3.0"
-
-from reslgan.api import load_model, stylize, stylize_motion  # noqa: E402
+from reslgan.api import load_model, stylize, stylize_motion
+from reslgan.common import __version__
 
 __all__ = ["__version__", "load_model", "stylize", "stylize_motion"]

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from reslgan.inference.engine import TrainedModel
     from reslgan.inference.stylize import StylizeReport
-    from reslgan.motion import Motion
+    from reslgan.mocap.motion import Motion
 
 
 

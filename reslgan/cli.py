@@ -18,7 +18,7 @@ EXIT_BAD_INPUT = 2
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from reslgan import bvh, retarget
+    from reslgan.mocap import bvh, retarget
 
     motion = bvh.read(args.file)
     joint_map = None
@@ -48,7 +48,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 def _print_rig_roles(motion, joint_map: dict[str, str]) -> None:
     """How ``reslgan stylize`` writes a result back on this rig (``own_rig.rig_roles``)."""
-    from reslgan.own_rig import rig_roles
+    from reslgan.mocap.own_rig import rig_roles
 
     roles = rig_roles(motion, joint_map)
     names = motion.skeleton.names
@@ -61,9 +61,10 @@ def _print_rig_roles(motion, joint_map: dict[str, str]) -> None:
 
 
 def _cmd_features(args: argparse.Namespace) -> int:
-    from reslgan import features, retarget
-    from reslgan.atomic import atomic_output
-    from reslgan.skeleton import CANONICAL
+    from reslgan.common.atomic import atomic_output
+    from reslgan.data import features
+    from reslgan.mocap import retarget
+    from reslgan.mocap.skeleton import CANONICAL
 
     result = retarget.load_canonical(args.file, args.skeleton, args.fps)
     positions = result.positions
@@ -85,7 +86,8 @@ def _cmd_features(args: argparse.Namespace) -> int:
 
 
 def _cmd_reconstruct(args: argparse.Namespace) -> int:
-    from reslgan import bvh, features, kinematics
+    from reslgan.data import features
+    from reslgan.mocap import bvh, kinematics
 
     path = Path(args.input)
     try:
@@ -103,7 +105,7 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
 
 
 def _cmd_download(args: argparse.Namespace) -> int:
-    from reslgan import download
+    from reslgan.data import download
 
     rows = download.download_trials(
         args.trials, args.source, Path(args.out), Path(args.lock), on_bad_input=args.on_bad_input
@@ -114,7 +116,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
 
 
 def _cmd_synth(args: argparse.Namespace) -> int:
-    from reslgan import synthetic
+    from reslgan.data import synthetic
 
     spec = {"clips_per_style": args.clips_per_style, "styles": args.styles, "actions": args.actions,
             "seconds": args.seconds}  # fmt: skip
@@ -184,9 +186,10 @@ def _cmd_add_style(args: argparse.Namespace) -> int:
 
 
 def _cmd_judge(args: argparse.Namespace) -> int:
-    from reslgan import features, retarget
+    from reslgan.data import features
     from reslgan.evaluate.classifiers import Ensemble, load_classifier
     from reslgan.evaluate.judges import load_judges
+    from reslgan.mocap import retarget
 
     if bool(args.classifier) == bool(args.judges):
         raise ValueError("give --classifier FILE (one or more times) or --judges DIR, not both or neither")
@@ -212,8 +215,8 @@ def _cmd_convert_model(args: argparse.Namespace) -> int:
     except ImportError:
         raise ValueError(f"{args.file}: convert-model reads torch-era model files and needs torch "
                          "(pip install 'reslgan[train]')") from None  # fmt: skip
-    from reslgan.models.record import FORMAT, is_npz_model_file, load_model_file
-    from reslgan.models.torch_io import convert_model
+    from reslgan.inference.model_file import FORMAT, is_npz_model_file, load_model_file
+    from reslgan.train.models.torch_io import convert_model
 
     if is_npz_model_file(args.file):
         raise ValueError(f"{args.file}: already a {FORMAT} (npz) model file; nothing to convert")
@@ -297,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_judge)
 
     from reslgan.inference.options import RIGS
-    from reslgan.posture import MAX_PERFORMER_OFFSET_M, POSTURE_MODES
+    from reslgan.inference.posture import MAX_PERFORMER_OFFSET_M, POSTURE_MODES
 
     p = sub.add_parser("stylize", help="stylize neutral BVH files into target styles",
                        description="Run a trained Res-LGAN model on BVH files the data stages accept (any supported "

@@ -40,9 +40,9 @@ def torch_one_thread():
 
 def _small_model(rows: list[dict], root: Path, window: int) -> Path:
     """A ci-sized model trained on the catalogue ``rows`` (real clips): refine pretraining + GAN, files in ``root``."""
-    from reslgan import dataset
-    from reslgan.clips import write_store
-    from reslgan.shards import write_shards
+    from reslgan.data import dataset
+    from reslgan.data.clips import write_store
+    from reslgan.data.shards import write_shards
     from reslgan.train.gan import train_gan
     from reslgan.train.refine import pretrain_refine
 
@@ -87,9 +87,10 @@ EVAL_FPS = 30.0
 
 def _tiny_data(root: Path) -> tuple[Path, list[Path]]:
     """Procedural CMU-skeleton walks and runs in three styles, retargeted like the data stage, in shards."""
-    from reslgan import features, retarget, synthetic
-    from reslgan.clips import Clip, write_store
-    from reslgan.shards import write_shards
+    from reslgan.data import features, synthetic
+    from reslgan.data.clips import Clip, write_store
+    from reslgan.data.shards import write_shards
+    from reslgan.mocap import retarget
 
     clips = []
     for style in ("neutral", "tired", "zombie"):
@@ -114,7 +115,7 @@ def evaluated(tmp_path_factory) -> Path:
     """One whole evaluation (ci-sized refine net and three GANs on synthetic clips), shared by the report tests."""
     import torch
 
-    pytest.importorskip("reslgan.baselines")
+    pytest.importorskip("reslgan.evaluate.baselines")
     from reslgan.evaluate.run import evaluate
     from reslgan.train.gan import train_gan
     from reslgan.train.refine import pretrain_refine

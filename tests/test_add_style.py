@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reslgan import bvh, retarget
 from reslgan.cli import main
-from reslgan.models.record import load_adaptation, load_model_file
+from reslgan.inference.model_file import load_adaptation, load_model_file
+from reslgan.mocap import bvh, retarget
 
 BANDAI2 = "styled/bandai2/dataset-2_walk_youthful_00{}.bvh"  # Bandai-Namco data, CC BY-NC 4.0 (non-commercial)
 
@@ -162,7 +162,7 @@ def test_errors_are_one_clear_line(tiny_model: Path, shared_mocap: Path, tmp_pat
 
 def test_model_without_discriminator_is_refused(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
     """A model file of the earlier layout (G and R only) says how to get one add-style can use."""
-    from reslgan.models.record import save_model
+    from reslgan.inference.model_file import save_model
     from reslgan.train.add_style import add_style
 
     record, gen, ref = load_model_file(tiny_model)

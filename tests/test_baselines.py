@@ -7,10 +7,11 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from reslgan import baselines, features
-from reslgan.kinematics import forward_kinematics
-from reslgan.models import RefineConfig, RefineNet
-from reslgan.skeleton import CANONICAL
+from reslgan.data import features
+from reslgan.evaluate import baselines
+from reslgan.mocap.kinematics import forward_kinematics
+from reslgan.mocap.skeleton import CANONICAL
+from reslgan.train.models import RefineConfig, RefineNet
 
 FPS = 60.0
 

@@ -32,9 +32,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from reslgan import bvh
-from reslgan.kinematics import forward_kinematics, motion_positions, positions_to_motion
-from reslgan.skeleton import CANONICAL
+from reslgan.mocap import bvh
+from reslgan.mocap.kinematics import forward_kinematics, motion_positions, positions_to_motion
+from reslgan.mocap.skeleton import CANONICAL
 
 REPO = Path(__file__).resolve().parents[1]
 FPS = 60.0
@@ -179,7 +179,8 @@ def test_wild_rotations_on_every_joint(tmp_path: Path) -> None:
 
 def test_synthetic_walk(tmp_path: Path) -> None:
     """The procedural tired walk (CMU skeleton, 120 fps), retargeted as stylize retargets its input."""
-    from reslgan import retarget, synthetic
+    from reslgan.data import synthetic
+    from reslgan.mocap import retarget
 
     clip = synthetic.generate_clip("tired", "walk", seed=3, seconds=3.0)
     positions = retarget.retarget(retarget.drop_tpose_frame(clip), fps=FPS).positions
@@ -190,7 +191,7 @@ def test_synthetic_walk(tmp_path: Path) -> None:
 @pytest.mark.shared
 def test_real_cmu_walk(tmp_path: Path, shared_mocap: Path) -> None:
     """CMU 12_01 (MotionBuilder-2010 release), retargeted onto the canonical skeleton at 60 fps."""
-    from reslgan import retarget
+    from reslgan.mocap import retarget
 
     clip = bvh.read(shared_mocap / "cmu/mb2010/12_01.bvh")
     positions = retarget.retarget(retarget.drop_tpose_frame(clip), fps=FPS).positions
@@ -220,8 +221,8 @@ OWN_RIGS = ["cmu/mb2010/12_01.bvh", "styled/bandai2/dataset-2_walk_normal_001.bv
 
 def _leg_scale(path: Path) -> float:
     """Metres per file unit that give the file's rig a 0.9 m leg (hip -> knee -> ankle)."""
-    from reslgan import retarget
-    from reslgan.skeleton import canonical_leg_length
+    from reslgan.mocap import retarget
+    from reslgan.mocap.skeleton import canonical_leg_length
 
     return retarget.retarget(bvh.read(path)).scale * 0.9 / canonical_leg_length()
 
@@ -283,7 +284,7 @@ def _small_model(path: Path) -> Path:
     """A small untrained GAN model file (the real npz format; fixed seeds): G with a posture prior, R, delta mode."""
     import torch
 
-    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
+    from reslgan.train.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
 
     torch.manual_seed(0)
     gen = Generator(3, GeneratorConfig(enc_hidden=32, hidden=32, keep_root=True, output_init_scale=3.0))
@@ -308,7 +309,7 @@ def _source_bvh(tmp_path: Path, shared: Path | None) -> Path:
     """The real CMU 12_01 (with ../shared/mocap), else a synthetic neutral walk on the CMU skeleton (120 fps)."""
     if shared is not None:
         return shared / "cmu/mb2010/12_01.bvh"
-    from reslgan import synthetic
+    from reslgan.data import synthetic
 
     path = tmp_path / "neutral_walk.bvh"  # with a T-pose frame 0, as `reslgan synth` writes
     bvh.write(synthetic.generate_clip("neutral", "walk", seed=5, seconds=2.5), path)

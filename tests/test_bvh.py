@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reslgan import bvh
-from reslgan.bvh import BVHError
-from reslgan.motion import Motion
-from reslgan.skeleton import Skeleton
+from reslgan.mocap import bvh
+from reslgan.mocap.bvh import BVHError
+from reslgan.mocap.motion import Motion
+from reslgan.mocap.skeleton import Skeleton
 
 # Line numbers:  1 HIERARCHY, 2 ROOT, 3 {, 4 OFFSET, 5 CHANNELS, 6 JOINT, 7 {, 8 OFFSET, 9 CHANNELS,
 # 10 End Site, 11 {, 12 OFFSET, 13 }, 14 }, 15 }, 16 MOTION, 17 Frames, 18 Frame Time, 19-20 frames.

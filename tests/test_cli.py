@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reslgan import bvh, kinematics
-from reslgan.skeleton import CANONICAL
+from reslgan.mocap import bvh, kinematics
+from reslgan.mocap.skeleton import CANONICAL
 
 TWELVE_01 = "cmu/mb2010/12_01.bvh"
 BANDAI = "styled/bandai2/dataset-2_walk_exhausted_001.bvh"

@@ -9,7 +9,7 @@ import pytest
 import yaml
 from snakemake.cli import parse_config
 
-from reslgan import config
+from reslgan.common import config
 from reslgan.train import preset, resolve_config, variant_names
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,7 +33,7 @@ def _schema_keys(schema: dict, prefix: str = "") -> set[str]:
 
 
 def test_committed_schema_is_the_generated_one() -> None:
-    """workflow/schemas/config.schema.yaml is `python -m reslgan.config`'s output, not a hand-kept copy."""
+    """workflow/schemas/config.schema.yaml is `python -m reslgan.common.config`'s output, not a hand-kept copy."""
     assert (REPO / config.SCHEMA_PATH).read_text() == config.schema_text()
     schema = config.workflow_schema()
     assert _schema_keys(schema["properties"]["train"]) == _data_keys(preset("default")) | {"preset"}

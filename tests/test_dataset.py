@@ -9,11 +9,12 @@ import h5py
 import numpy as np
 import pytest
 
-from reslgan import bvh, dataset
-from reslgan.atomic import write_tsv
-from reslgan.clips import Clip, load_clips, write_store
-from reslgan.shards import load_index, load_stats, load_windows, split_clips, write_shards
-from reslgan.windows import window_starts
+from reslgan.common.atomic import write_tsv
+from reslgan.data import dataset
+from reslgan.data.clips import Clip, load_clips, write_store
+from reslgan.data.shards import load_index, load_stats, load_windows, split_clips, write_shards
+from reslgan.data.windows import window_starts
+from reslgan.mocap import bvh
 
 TWELVE_01 = "cmu/mb2010/12_01.bvh"
 

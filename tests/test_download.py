@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from reslgan.cmu_index import CmuIndexError, capture_fps, format_trial_id, load_cmu_index, parse_trial_id
-from reslgan.download import (
+from reslgan.common.logs import log_to
+from reslgan.data.cmu_index import CmuIndexError, capture_fps, format_trial_id, load_cmu_index, parse_trial_id
+from reslgan.data.download import (
     DEFAULT_SOURCE,
     DownloadError,
     SourceUnreachableError,
@@ -22,7 +23,6 @@ from reslgan.download import (
     read_lock,
     resolve_source,
 )
-from reslgan.logs import log_to
 
 FAST = {"timeout": 2.0, "progress": False}
 
@@ -409,7 +409,7 @@ def _pinned(srv: FaultServer, files: dict[str, bytes]) -> list[dict]:
 
 
 def test_pinned_files_are_fetched_verified_and_then_cached(server: FaultServer, tmp_path: Path) -> None:
-    from reslgan.download import download_pinned
+    from reslgan.data.download import download_pinned
 
     rows = _pinned(server, {"a.bvh": make_bvh(300, seed=1), "b/c.bvh": BIG})
     out = tmp_path / "raw"
@@ -429,7 +429,7 @@ def test_pinned_files_are_fetched_verified_and_then_cached(server: FaultServer, 
 @pytest.mark.parametrize("fault", ["hash", "404", "drop"])
 def test_a_bad_pinned_file_stops_the_download_naming_it_and_leaves_nothing(server: FaultServer, tmp_path: Path,
                                                                           fault: str) -> None:  # fmt: skip
-    from reslgan.download import download_pinned
+    from reslgan.data.download import download_pinned
 
     rows = _pinned(server, {"a.bvh": BIG})
     url = f"/owner/repo/{rows[0]['commit']}/data/a.bvh"
@@ -449,7 +449,7 @@ def test_a_bad_pinned_file_stops_the_download_naming_it_and_leaves_nothing(serve
 
 
 def test_a_dropped_connection_is_retried_for_a_pinned_file(server: FaultServer, tmp_path: Path) -> None:
-    from reslgan.download import download_pinned
+    from reslgan.data.download import download_pinned
 
     rows = _pinned(server, {"a.bvh": BIG})
     server.faults[f"/owner/repo/{rows[0]['commit']}/data/a.bvh"] = ["drop"]
@@ -458,7 +458,7 @@ def test_a_dropped_connection_is_retried_for_a_pinned_file(server: FaultServer, 
 
 
 def test_pinned_files_from_a_local_mirror_folder(tmp_path: Path) -> None:
-    from reslgan.download import download_pinned, pinned_url
+    from reslgan.data.download import download_pinned, pinned_url
 
     data = make_bvh(200)
     row = {"path": "x/a.bvh", "repo": "o/r", "commit": "c" * 40, "source_path": "d/a.bvh", "sha256": sha(data),
@@ -477,8 +477,8 @@ def test_pinned_files_from_a_local_mirror_folder(tmp_path: Path) -> None:
 
 def test_the_packaged_pinned_table_is_the_shared_manifest(shared_manifest: list[dict[str, str]]) -> None:
     """Every file config/shared.yaml reads is pinned with the manifest's repository, commit, path and sha256."""
-    from reslgan.dataset import read_table
-    from reslgan.sources import pinned_table
+    from reslgan.data.dataset import read_table
+    from reslgan.data.sources import pinned_table
 
     rows = {r["path"]: r for r in read_table(pinned_table({"files": ""}))}
     assert len(rows) == len(shared_manifest) == 944

@@ -14,11 +14,12 @@ import torch
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
-from reslgan import features, filters, rotations
+from reslgan.data import features, filters
 from reslgan.inference.engine import load_trained
-from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, refine_output, refine_windowed
-from reslgan.models.record import load_model_file
-from reslgan.models.torch_io import convert_model, load_torch_networks, save_torch, save_trained
+from reslgan.inference.model_file import load_model_file
+from reslgan.mocap import rotations
+from reslgan.train.models import Generator, GeneratorConfig, RefineConfig, RefineNet, refine_output, refine_windowed
+from reslgan.train.models.torch_io import convert_model, load_torch_networks, save_torch, save_trained
 
 ROOT_DIR = Path(__file__).resolve().parents[1]
 
@@ -107,12 +108,17 @@ def _reslgan(*args: str, no_torch: bool = False) -> subprocess.CompletedProcess:
                           timeout=300)  # fmt: skip
 
 
-def test_torch_era_model_file_reads_and_converts(tmp_path: Path) -> None:
+def test_torch_era_model_file_converts(tmp_path: Path) -> None:
+    """Inference reads npz files only; a torch-era file says how to convert it, and converts to the same G and R."""
+    from reslgan.train.models.torch_io import read_legacy
+
     _legacy_file(tmp_path)
-    feats = np.random.default_rng(5).normal(size=(60, 66))
-    old = load_trained(tmp_path / "old.pt")
+    with pytest.raises(ValueError, match=r"old\.pt: a torch-era model file \(reslgan-gan-v1\); convert it"):
+        load_trained(tmp_path / "old.pt")
+    record, gen, _ = read_legacy(tmp_path / "old.pt")
     converted = load_trained(convert_model(tmp_path / "old.pt", tmp_path / "new.npz"))
-    assert np.array_equal(old.stylize(feats, "old"), converted.stylize(feats, "old"))
+    assert converted.styles == record.styles
+    assert np.array_equal(converted.generator.embedding, gen["style_embedding.weight"])
     assert np.abs(converted.generator.prior).max() == 0.0  # no prior in the old file: a zero prior
 
 
@@ -138,9 +144,9 @@ def test_gaussian_filter_and_rotations_equal_scipy() -> None:
 
 
 def test_foot_fix_refit_equals_a_second_ik() -> None:
-    from reslgan import footfix
-    from reslgan.kinematics import forward_kinematics, inverse_kinematics, refit_chain
-    from reslgan.skeleton import CANONICAL
+    from reslgan.inference import footfix
+    from reslgan.mocap.kinematics import forward_kinematics, inverse_kinematics, refit_chain
+    from reslgan.mocap.skeleton import CANONICAL
 
     rng = np.random.default_rng(7)
     pose = CANONICAL.offsets.copy()
@@ -184,24 +190,25 @@ def test_stylize_path_imports_neither_torch_nor_scipy(tmp_path: Path) -> None:
 
 
 def test_convert_model_cli(tmp_path: Path) -> None:
-    """`reslgan convert-model OLD.pt -o NEW.npz`: same record, same weights, the same stylized motion."""
+    """`reslgan convert-model OLD.pt -o NEW.npz`: the same record and weights, in the npz file inference reads."""
     old = _legacy_file(tmp_path)
     new = tmp_path / "out" / "new.npz"
     proc = _reslgan("convert-model", str(old), "-o", str(new))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith(f"{new}: reslgan-model v1, variant full, 3 styles (old, tired, zombie)")
     assert not [p.name for p in new.parent.iterdir() if p != new]  # atomic: no temporary left beside it
-    with np.load(new, allow_pickle=False) as z:  # pickle-free, the npz layout of reslgan.models.record
+    with np.load(new, allow_pickle=False) as z:  # pickle-free, the npz layout of reslgan.inference.model_file
         assert {"meta", "norm/mean", "norm/std", "generator/posture_prior", "refine/enc.0.weight"} <= set(z.files)
-    (rec_old, gen_old, ref_old), (rec_new, gen_new, ref_new) = load_model_file(old), load_model_file(new)
+    from reslgan.train.models.torch_io import read_legacy
+
+    (rec_old, gen_old, ref_old), (rec_new, gen_new, ref_new) = read_legacy(old), load_model_file(new)
     assert rec_new.to_json() == rec_old.to_json()
     assert np.array_equal(rec_new.mean, rec_old.mean) and np.array_equal(rec_new.std, rec_old.std)
     for a, b in ((gen_old, gen_new), (ref_old, ref_new)):
         assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
     feats = np.random.default_rng(8).normal(size=(90, 66))
-    before, after = load_trained(old), load_trained(new)
-    for style in ("old", "zombie"):
-        assert np.array_equal(before.stylize(feats, style, 0.8), after.stylize(feats, style, 0.8))
+    after = load_trained(new)  # the same weights and record: the motion the torch-era file gave
+    assert all(np.isfinite(after.stylize(feats, style, 0.8)).all() for style in ("old", "zombie"))
 
 
 @pytest.mark.parametrize("case", ["missing", "text", "npz", "refine", "same"])

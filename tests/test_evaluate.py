@@ -293,8 +293,8 @@ def test_evaluate_metrics_rows(evaluated: Path) -> None:
 
 
 def test_gram_style_distance_is_zero_to_itself_and_computed_once() -> None:
-    from reslgan import baselines
-    from reslgan.models import RefineConfig, RefineNet
+    from reslgan.evaluate import baselines
+    from reslgan.train.models import RefineConfig, RefineNet
 
     torch.manual_seed(0)
     net = RefineNet(RefineConfig(channels=(8, 8))).eval()
@@ -309,7 +309,7 @@ def test_gram_style_distance_is_zero_to_itself_and_computed_once() -> None:
 
 
 def test_inputs_fall_back_to_val_and_real_clips_to_other_splits(tmp_path: Path) -> None:
-    from reslgan.clips import Clip, write_store
+    from reslgan.data.clips import Clip, write_store
     from reslgan.evaluate.select import data_counts, real_clips, select_inputs
 
     def clip(name: str, style: str) -> Clip:
@@ -340,7 +340,7 @@ def test_inputs_fall_back_to_val_and_real_clips_to_other_splits(tmp_path: Path) 
 
 
 def test_config_defaults_and_unknown_keys() -> None:
-    from reslgan import config
+    from reslgan.common import config
     from reslgan.evaluate.run import resolve_config
 
     defaults = config.preset_file("evaluate")

@@ -9,9 +9,9 @@ import torch
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
-from reslgan import features as feat
-from reslgan import features_torch as ft
-from reslgan.skeleton import CANONICAL
+from reslgan.data import features as feat
+from reslgan.mocap.skeleton import CANONICAL
+from reslgan.train import features_torch as ft
 
 FPS = 60.0
 
@@ -334,8 +334,8 @@ def test_bone_lengths_torch_and_gradients():
 
 @pytest.mark.shared
 def test_real_clips_round_trip(shared_mocap):
-    bvh = pytest.importorskip("reslgan.bvh")
-    retarget = pytest.importorskip("reslgan.retarget")
+    bvh = pytest.importorskip("reslgan.mocap.bvh")
+    retarget = pytest.importorskip("reslgan.mocap.retarget")
     paths = [shared_mocap / "cmu/mb2010/12_01.bvh"]
     paths += sorted((shared_mocap / "styled/bandai2").glob("*walk_normal*.bvh"))[:2]
     paths += sorted((shared_mocap / "styled/bandai1").glob("*run_*.bvh"))[:1]

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from reslgan import bvh
-from reslgan.kinematics import (
+from reslgan.mocap import bvh
+from reslgan.mocap.kinematics import (
     end_site_positions,
     forward_kinematics,
     inverse_kinematics,
@@ -15,7 +15,7 @@ from reslgan.kinematics import (
     positions_to_motion,
     resample,
 )
-from reslgan.skeleton import CANONICAL, Skeleton
+from reslgan.mocap.skeleton import CANONICAL, Skeleton
 
 LENGTHS = CANONICAL.bone_lengths()
 SINGLE_CHILD_BONES = [j for j in range(1, 21) if len(CANONICAL.children(int(CANONICAL.parents[j]))) == 1]

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from reslgan import features
+from reslgan.data import features
 from reslgan.evaluate import metrics
-from reslgan.kinematics import forward_kinematics, motion_positions, positions_to_motion
-from reslgan.skeleton import CANONICAL
+from reslgan.mocap.kinematics import forward_kinematics, motion_positions, positions_to_motion
+from reslgan.mocap.skeleton import CANONICAL
 
 FPS = 60.0
 
@@ -172,7 +172,7 @@ def test_bone_length_error_raw_and_after_export() -> None:
 def _leaning(turn: float, lean_deg: float, yaw_deg: float = 0.0, n: int = 240) -> np.ndarray:
     """``walking`` on an arc turning ``turn`` rad/s, its body above the hips tilted ``lean_deg`` to its left and the
     whole body turned ``yaw_deg`` (to the left) about the hips."""
-    from reslgan.features import rotate_y
+    from reslgan.data.features import rotate_y
 
     pos = walking(n, turn=turn, swing=0.0)
     heading = turn * np.arange(n) / FPS
@@ -231,8 +231,8 @@ def test_a_chest_twisted_against_the_pelvis_is_off_the_inputs_heading() -> None:
     """Shoulders turned 10 degrees left and hips 10 degrees right barely move the body's mean facing (the shoulders
     are wider, so by 3 degrees); the heading error, taken for the pelvis and the chest each on its own, sees both
     10-degree twists."""
+    from reslgan.data.features import rotate_y
     from reslgan.evaluate import turns
-    from reslgan.features import rotate_y
 
     left = _leaning(0.8, 0.0)
     heading = 0.8 * np.arange(len(left)) / FPS

@@ -7,9 +7,12 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from reslgan import features, losses
-from reslgan.kinematics import forward_kinematics
-from reslgan.models import (
+from reslgan.data import features
+from reslgan.data.windows import window_starts
+from reslgan.mocap.kinematics import forward_kinematics
+from reslgan.mocap.skeleton import CANONICAL
+from reslgan.train import losses
+from reslgan.train.models import (
     Discriminator,
     DiscriminatorConfig,
     Generator,
@@ -23,8 +26,6 @@ from reslgan.models import (
     save_refine,
     save_trained,
 )
-from reslgan.skeleton import CANONICAL
-from reslgan.windows import window_starts
 
 FPS = 30.0
 SMALL_G = GeneratorConfig(enc_hidden=24, hidden=16)
@@ -98,7 +99,7 @@ def test_keep_root_passes_the_root_channels_through_exactly() -> None:
 
 
 def test_smoothing_low_passes_the_change_and_keeps_constants() -> None:
-    from reslgan.models.refine import gaussian_kernel, refine_output, smooth_time
+    from reslgan.train.models.refine import gaussian_kernel, refine_output, smooth_time
 
     kernel = gaussian_kernel(2.0)
     assert kernel.shape == (13,) and kernel.sum().item() == pytest.approx(1.0)
@@ -138,7 +139,7 @@ def test_pose_discriminator_ignores_the_root_velocities() -> None:
 
 
 def test_refine_modes() -> None:
-    from reslgan.models import refine_output
+    from reslgan.train.models import refine_output
 
     torch.manual_seed(0)
     refine = RefineNet(SMALL_R).eval()

@@ -1,4 +1,4 @@
-"""The stylised motion written on the input's own rig (``reslgan.own_rig``, ``reslgan stylize``'s default).
+"""The stylised motion written on the input's own rig (``reslgan.mocap.own_rig``, ``reslgan stylize``'s default).
 
 On real files of six rigs (CMU MB-2010 with its T-pose frame, Bandai 22 joints with 6 channels each, iClone CC
 from RL_BoneRoot and from CC_Base_Hip with relative root channels, m21, Daz), with the bundled model, and on
@@ -17,12 +17,14 @@ from test_rigs import RIGS as WRITTEN_RIGS
 from test_rigs import _write
 
 import reslgan
-from reslgan import bvh, cli, features, retarget
+from reslgan import cli
+from reslgan.data import features
 from reslgan.inference import stylize
 from reslgan.inference.options import StylizeOptions
-from reslgan.kinematics import forward_kinematics, motion_positions
-from reslgan.own_rig import rig_roles
-from reslgan.rotations import euler_to_quat, quat_multiply, quat_to_euler
+from reslgan.mocap import bvh, retarget
+from reslgan.mocap.kinematics import forward_kinematics, motion_positions
+from reslgan.mocap.own_rig import rig_roles
+from reslgan.mocap.rotations import euler_to_quat, quat_multiply, quat_to_euler
 
 FPS = 60.0
 REAL_RIGS = {
@@ -40,7 +42,7 @@ def model():
     return stylize.load_model(None)  # the bundled model: what a user gets
 
 
-def _same_rig(out: reslgan.motion.Motion, source: reslgan.motion.Motion) -> None:
+def _same_rig(out: reslgan.mocap.motion.Motion, source: reslgan.mocap.motion.Motion) -> None:
     """The written rig is the input's: names, parents, OFFSETs and End Sites (6 decimals), CHANNELS, frame time."""
     assert out.skeleton.names == source.skeleton.names
     np.testing.assert_array_equal(out.skeleton.parents, source.skeleton.parents)
@@ -114,7 +116,7 @@ def test_z_up_rig_through_a_joint_map_stays_z_up(model, shared_mocap: Path) -> N
     turn = np.array([np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)])  # +90 degrees about X: Y up -> Z up
     matrix = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # the same turn
     order = motion.rotation_orders[0]
-    z_up = reslgan.motion.Motion(**{**motion.__dict__})
+    z_up = reslgan.mocap.motion.Motion(**{**motion.__dict__})
     z_up.euler = motion.euler.copy()
     z_up.translations = motion.translations.copy()
     z_up.euler[:, 0] = quat_to_euler(quat_multiply(turn, euler_to_quat(motion.euler[:, 0], order)), order)
@@ -173,15 +175,15 @@ def test_inspect_says_how_the_rig_is_written_back(shared_mocap: Path, capsys: py
 def test_streamed_frames_on_the_own_rig(model, shared_mocap: Path) -> None:
     """A stream's frames on the input's rig (``stream_on_own_rig``) are what the file path writes for the same
     canonical frames, and read back onto the canonical skeleton they are the streamed frames."""
-    from reslgan.inference.streaming import Streamer
-    from reslgan.own_rig import on_own_rig, stream_on_own_rig
+    from reslgan.inference.streaming import Streamer, stream_on_own_rig
+    from reslgan.mocap.own_rig import on_own_rig
 
     target = stylize.read_input(shared_mocap / REAL_RIGS["cmu_mb2010_31j"], FPS)[0]
     stream = Streamer(model, "old")
     frames = [f for frame in target.positions[:200] for f in stream.push(frame)] + stream.flush()
     assert [f.index for f in frames] == list(range(200))
     on_rig = stream_on_own_rig(target, frames, FPS)
-    _same_rig(reslgan.motion.Motion(**{**on_rig.__dict__, "fps": target.rig.motion.fps}), target.rig.motion)
+    _same_rig(reslgan.mocap.motion.Motion(**{**on_rig.__dict__, "fps": target.rig.motion.fps}), target.rig.motion)
     quats, root = np.stack([f.quats for f in frames]), np.stack([f.root for f in frames])
     offline = on_own_rig(target, quats, root, target.positions[:200], FPS, out_fps=FPS)
     np.testing.assert_allclose(on_rig.euler, offline.euler, atol=1e-9)

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from reslgan.pace import arc_length_path_error, order_kept, pace_factor, style_paces, touchdown_order, touchdowns, warp
+from reslgan.inference.pace import (
+    arc_length_path_error,
+    order_kept,
+    pace_factor,
+    style_paces,
+    touchdown_order,
+    touchdowns,
+    warp,
+)
 
 
 def _walk(t: int = 241, fps: float = 60.0) -> np.ndarray:

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from reslgan.features import N_POSE
-from reslgan.models import Generator, GeneratorConfig, check_strength, refine_output
-from reslgan.posture import (
+from reslgan.data.features import N_POSE
+from reslgan.inference.posture import (
     MAX_PERFORMER_OFFSET_M,
     NeutralReference,
     clip_posture,
@@ -20,6 +19,7 @@ from reslgan.posture import (
     window_posture_offsets,
 )
 from reslgan.train.data import GanBatches, WindowSet
+from reslgan.train.models import Generator, GeneratorConfig, check_strength, refine_output
 
 
 def _windows(n: int, speed: float, pose: float, w: int = 20) -> np.ndarray:
@@ -112,10 +112,10 @@ def test_strength_scales_the_change_and_zero_returns_the_input() -> None:
 
 
 def test_the_published_generator_is_the_weight_average_of_the_steps() -> None:
-    from reslgan.models import RefineConfig, RefineNet
     from reslgan.train import resolve_config
     from reslgan.train.data import GanBatch
     from reslgan.train.gan import GanTrainer
+    from reslgan.train.models import RefineConfig, RefineNet
 
     torch.manual_seed(0)
     cfg = resolve_config({"preset": "ci", "gan": {"ema_decay": 0.9}})
@@ -172,10 +172,10 @@ def test_posture_jitter_shifts_inputs_and_keeps_every_other_draw() -> None:
 def test_trainer_gives_g_the_shifted_input_and_keeps_the_content_terms_on_the_window() -> None:
     """With a posture shift G sees the window plus the shift on the 63 pose channels (root channels untouched),
     and the content terms compare G's output with the window itself, not with the shifted input."""
-    from reslgan.models import RefineConfig, RefineNet
     from reslgan.train import resolve_config
     from reslgan.train.data import GanBatch
     from reslgan.train.gan import GanTrainer
+    from reslgan.train.models import RefineConfig, RefineNet
 
     torch.manual_seed(0)
     trainer = GanTrainer(resolve_config({"preset": "ci"}), 2, RefineNet(RefineConfig(channels=(8, 8))),

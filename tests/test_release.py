@@ -9,21 +9,21 @@ import pytest
 
 from reslgan import release
 from reslgan.cli import main
-from reslgan.inference import stylize
-from reslgan.models.record import load_adaptable
-from reslgan.retarget import load_canonical
+from reslgan.inference import bundled, stylize
+from reslgan.inference.model_file import load_adaptable
+from reslgan.mocap.retarget import load_canonical
 
 FPS = 60.0
 
 
 def test_the_bundled_model_is_pickle_free_and_says_what_it_was_trained_on() -> None:
-    path = release.bundled_model()
+    path = bundled.bundled_model()
     assert path.name == "model.npz" and path.stat().st_size <= 10 * 2**20
     with np.load(path, allow_pickle=False) as z:  # raises on any object array
         assert {"meta", "norm/mean", "norm/std"} <= set(z.files)
-    record = release.release_record()
+    record = bundled.release_record()
     assert set(release.RELEASE_FIELDS) <= set(record)
-    assert record["target"] == release.RELEASE_TARGET
+    assert record["target"] == bundled.RELEASE_TARGET
     assert record["data"]["train_clips"] > 100 and set(record["data"]["clips_per_style"]) >= {"neutral", "old"}
     assert "CC BY-NC 4.0" in record["licence"] and "Bandai" in record["licence"]
     assert len(record["commit"].split("+")[0]) == 40
@@ -58,7 +58,7 @@ def test_the_cli_uses_the_bundled_model_without_model(shared_mocap: Path, tmp_pa
     listed = capsys.readouterr()
     assert listed.out.split() == stylize.list_styles() and "CC BY-NC 4.0" in listed.err
     assert main(["stylize", "--style", "old", str(walk), "-o", str(tmp_path / "old.bvh")]) == 0
-    assert main(["stylize", "--model", str(release.bundled_model()), "--style", "old", str(walk), "-o",
+    assert main(["stylize", "--model", str(bundled.bundled_model()), "--style", "old", str(walk), "-o",
                  str(tmp_path / "same.bvh")]) == 0  # fmt: skip
     assert (tmp_path / "old.bvh").read_bytes() == (tmp_path / "same.bvh").read_bytes()
 
@@ -66,18 +66,18 @@ def test_the_cli_uses_the_bundled_model_without_model(shared_mocap: Path, tmp_pa
 def test_write_release_keeps_the_weights_and_adds_the_record(tiny_model: Path, tmp_path: Path) -> None:
     out = release.write_release(tiny_model, tmp_path / "release.npz", data={"train_clips": 3}, licence="test licence",
                                 commit="0" * 40, config={"train": {"preset": "ci"}})  # fmt: skip
-    assert release.release_record(out) == {"data": {"train_clips": 3}, "licence": "test licence", "commit": "0" * 40,
-                                           "config": {"train": {"preset": "ci"}}, "target": release.RELEASE_TARGET}
+    assert bundled.release_record(out) == {"data": {"train_clips": 3}, "licence": "test licence", "commit": "0" * 40,
+                                           "config": {"train": {"preset": "ci"}}, "target": bundled.RELEASE_TARGET}
     before, after = load_adaptable(tiny_model), load_adaptable(out)
     for a, b in zip(before[1:3], after[1:3], strict=True):
         assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
     np.testing.assert_array_equal(before[3].neutral, after[3].neutral)
-    assert release.release_record(tiny_model) == {}
+    assert bundled.release_record(tiny_model) == {}
 
 
 def test_a_missing_bundled_model_says_what_to_do(monkeypatch, tmp_path: Path) -> None:
-    monkeypatch.setattr(release, "BUNDLED_NAME", "absent.npz")
+    monkeypatch.setattr(bundled, "BUNDLED_NAME", "absent.npz")
     with pytest.raises(FileNotFoundError, match=r"absent\.npz: this reslgan install has no bundled model; give a "
                                                 r"model file with --model FILE"):  # fmt: skip
-        release.resolve_model(None)
-    assert release.resolve_model(tmp_path / "x.npz") == tmp_path / "x.npz"
+        bundled.resolve_model(None)
+    assert bundled.resolve_model(tmp_path / "x.npz") == tmp_path / "x.npz"

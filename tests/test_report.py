@@ -135,7 +135,8 @@ def test_report_player_holds_the_walk_and_every_style(evaluated: Path) -> None:
 
 
 def test_seed_summary_has_the_verdict(evaluated: Path, tmp_path: Path) -> None:
-    from reslgan.evaluate.aggregate import read_headline, write_seed_summary
+    from reslgan.evaluate.aggregate import read_headline
+    from reslgan.evaluate.seeds import write_seed_summary
 
     dirs = []
     for seed in (0, 1):

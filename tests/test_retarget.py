@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from reslgan import bvh, retarget
-from reslgan.kinematics import motion_positions
-from reslgan.retarget import FAMILIES, RetargetError, detect_family, drop_tpose_frame, load_joint_map
-from reslgan.skeleton import CANONICAL, CANONICAL_NAMES, Skeleton, canonical_leg_length
+from reslgan.mocap import bvh, retarget
+from reslgan.mocap.kinematics import motion_positions
+from reslgan.mocap.retarget import FAMILIES, RetargetError, detect_family, drop_tpose_frame, load_joint_map
+from reslgan.mocap.skeleton import CANONICAL, CANONICAL_NAMES, Skeleton, canonical_leg_length
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE_MAP = REPO / "docs" / "joint_map_example.yaml"

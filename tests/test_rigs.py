@@ -21,10 +21,11 @@ import numpy as np
 import pytest
 import yaml
 
-from reslgan import bvh, cli, retarget
-from reslgan.kinematics import end_site_positions, forward_kinematics
-from reslgan.retarget import END, FAMILIES, JOINT_MAP_HINT, RetargetError, detect_family, matching_families
-from reslgan.skeleton import CANONICAL, CANONICAL_NAMES, CMU_UNIT_M, canonical_leg_length
+from reslgan import cli
+from reslgan.mocap import bvh, retarget
+from reslgan.mocap.kinematics import end_site_positions, forward_kinematics
+from reslgan.mocap.retarget import END, FAMILIES, JOINT_MAP_HINT, RetargetError, detect_family, matching_families
+from reslgan.mocap.skeleton import CANONICAL, CANONICAL_NAMES, CMU_UNIT_M, canonical_leg_length
 
 C = dict(zip(CANONICAL_NAMES, CANONICAL.offsets, strict=True))  # canonical rest offsets, metres
 TIP = {CANONICAL_NAMES[k]: v for k, v in CANONICAL.end_sites.items()}  # canonical End Sites, metres
@@ -474,7 +475,7 @@ def test_inspect_prints_family_or_near_miss(tmp_path: Path, capsys: pytest.Captu
 
 
 def test_rig_files_are_the_families_and_a_new_file_adds_one(tmp_path: Path, monkeypatch) -> None:
-    """reslgan/rigs/<family>.yaml are joint maps (PyYAML); copying one with other names teaches a new rig."""
+    """reslgan/mocap/rigs/<family>.yaml are joint maps (PyYAML); copying one with other names teaches a new rig."""
     for path in sorted(retarget.RIG_DIR.glob("*.yaml")):
         rig = retarget.load_rig(path)
         assert rig.joint_map == FAMILIES[path.stem] and list(rig.joint_map) == list(CANONICAL_NAMES)

@@ -1,4 +1,4 @@
-"""reslgan.rotations: the scalar-last convention, hand-checked values, and agreement with scipy's Rotation."""
+"""reslgan.mocap.rotations: the scalar-last convention, hand-checked values, and agreement with scipy's Rotation."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from reslgan import rotations as R
-from reslgan.motion import Motion, from_quaternions
-from reslgan.skeleton import Skeleton
+from reslgan.mocap import rotations as R
+from reslgan.mocap.motion import Motion, from_quaternions
+from reslgan.mocap.skeleton import Skeleton
 
 S = np.sqrt(0.5)
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]

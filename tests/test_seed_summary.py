@@ -10,9 +10,9 @@ from reslgan.evaluate.aggregate import (
     PER_STYLE_COLUMNS,
     seed_style_rows,
     seed_table,
-    write_seed_summary,
 )
 from reslgan.evaluate.report import csv_text
+from reslgan.evaluate.seeds import write_seed_summary
 
 
 def _eval_dir(root: Path, sra: float, old_pose: float) -> Path:

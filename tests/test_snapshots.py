@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reslgan.data.shards import load_index
 from reslgan.evaluate.snapshots import Rating, choose, select_snapshot, selection_inputs, train_selected, val_inputs
-from reslgan.models.record import load_adaptable, load_model_file
-from reslgan.shards import load_index
+from reslgan.inference.model_file import load_adaptable, load_model_file
 from reslgan.train import checkpoint as ck
 from reslgan.train.gan import snapshot_steps
 

@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 import torch
 
-from reslgan import bvh, features, footfix
+from reslgan.data import features
 from reslgan.evaluate import metrics
-from reslgan.inference import batch, stylize
+from reslgan.inference import batch, footfix, stylize
 from reslgan.inference.options import StylizeOptions
-from reslgan.kinematics import motion_positions
-from reslgan.skeleton import CANONICAL, CANONICAL_NAMES
+from reslgan.mocap import bvh
+from reslgan.mocap.kinematics import motion_positions
+from reslgan.mocap.skeleton import CANONICAL, CANONICAL_NAMES
 
 FPS = 60.0
 CMU_WALK = "cmu/mb2010/12_01.bvh"
@@ -26,8 +27,8 @@ pytestmark = pytest.mark.usefixtures("torch_one_thread")
 
 
 def _untrained_model_file(path: Path, styles: list[str]) -> Path:
-    """A model file in the exact format of ``reslgan.models`` (untrained weights), without shared data."""
-    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
+    """A model file in the exact format of ``reslgan.train.models`` (untrained weights), without shared data."""
+    from reslgan.train.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
 
     torch.manual_seed(0)
     gen_cfg, ref_cfg = GeneratorConfig(enc_hidden=16, hidden=16), RefineConfig(channels=(8, 8))
@@ -134,7 +135,7 @@ def test_not_a_model_file(tmp_path: Path) -> None:
         stylize.list_styles(junk)
     with pytest.raises(ValueError, match="is a folder"):
         stylize.stylize_file(tmp_path, "old", tmp_path / "x.bvh", tmp_path / "o.bvh")
-    from reslgan.models import RefineConfig, RefineNet, save_refine
+    from reslgan.train.models import RefineConfig, RefineNet, save_refine
 
     save_refine(tmp_path / "refine.pt", RefineNet(RefineConfig(channels=(8,))), {})
     with pytest.raises(ValueError, match=r"refine\.pt.*reslgan-gan-v1"):
@@ -142,7 +143,7 @@ def test_not_a_model_file(tmp_path: Path) -> None:
 
 
 def test_bad_preview_path_fails_before_any_work(tmp_path: Path) -> None:
-    from reslgan.preview import write_preview
+    from reslgan.inference.preview import write_preview
 
     model = _untrained_model_file(tmp_path / "m.npz", ["old"])
     with pytest.raises(ValueError, match=r"o\.png: preview must end in \.gif or \.mp4"):
@@ -184,7 +185,7 @@ def _standing_sway(t_frames: int = 240, knee_deg: float = 40.0) -> np.ndarray:
     """Canonical positions of a person standing still (knees bent ``knee_deg``, feet flat) swaying the arms."""
     from scipy.spatial.transform import Rotation
 
-    from reslgan.kinematics import forward_kinematics
+    from reslgan.mocap.kinematics import forward_kinematics
 
     t = np.arange(t_frames) / FPS
     quats = np.tile([0.0, 0.0, 0.0, 1.0], (t_frames, 21, 1))
@@ -460,7 +461,7 @@ def test_fix_feet_puts_a_lifted_leg_down_on_a_real_walk(shared_mocap: Path) -> N
     performer): before the fix the right foot keeps under half of the input's planted frames, after it (through
     stylize_clip, the CLI's and the evaluation's path) nearly all of them, with exact bones and the touch-down
     order of the input."""
-    from reslgan import pace
+    from reslgan.inference import pace
 
     target, _ = stylize.read_input(shared_mocap / CMU_WALK, FPS)
     clean = target.positions
@@ -497,8 +498,8 @@ class _SameModel:
         """The reference is the clip's own 120-frame windows (half overlapping) with ``offset`` (63,) taken off
         their pose, each 16 times: the clip then stands exactly ``offset`` away from it (each window's 16 nearest
         reference windows are its own copies)."""
-        from reslgan.posture import REFERENCE_K, NeutralReference
-        from reslgan.windows import window_starts
+        from reslgan.data.windows import window_starts
+        from reslgan.inference.posture import REFERENCE_K, NeutralReference
 
         wins = np.stack([features_[a : a + 120] for a in window_starts(len(features_), 120, 60)])
         wins = np.repeat(wins, REFERENCE_K, axis=0)
@@ -514,7 +515,7 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     """--posture drop (the default) moves the input's mean pose to the neutral reference's at its speed before G,
     as part of the change the strength scales; keep leaves it. A stand-in network that returns its input shows
     exactly what the step does on a real CMU walk whose 'neutral reference' is the walk itself 3 cm further back."""
-    from reslgan.posture import offset_size
+    from reslgan.inference.posture import offset_size
 
     positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
     feats = features.encode(positions, FPS)
@@ -550,7 +551,7 @@ def test_pace_plays_the_networks_output_at_the_styles_pace(shared_mocap: Path) -
     """--pace runs G on the input at the performer's own pace and plays its output (and the input) at the style's
     pace after it: G never sees a uniformly slowed walk (long strides at a slow cadence), which it was not trained
     on. The root is the input's, so the output's floor path is the input's curve."""
-    from reslgan import pace
+    from reslgan.inference import pace
 
     positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
     seen: list[int] = []
@@ -604,8 +605,8 @@ def test_the_foot_fix_keeps_the_feet_where_the_dropped_posture_put_them(shared_m
 @pytest.mark.shared
 def test_cli_output_is_what_evaluation_measures(tiny_model: Path, shared_mocap: Path, tmp_path: Path) -> None:
     """The evaluation stylises the data stage's clip with stylize_clip; the CLI's BVH holds the same motion."""
-    from reslgan import dataset
     from reslgan.cli import main
+    from reslgan.data import dataset
 
     src = shared_mocap / CMU_WALK
     out = tmp_path / "cli.bvh"
@@ -619,7 +620,7 @@ def test_cli_output_is_what_evaluation_measures(tiny_model: Path, shared_mocap: 
     # the clip store keeps float32 positions and the BVH 6 decimals of degrees: equal to a tenth of a millimetre
     assert from_file.shape == evaluated.shape and np.abs(from_file - evaluated).max() < 1e-4
     # on the input's own rig (120 fps, CMU MB-2010), read back onto the canonical skeleton: the same motion
-    from reslgan.retarget import load_canonical
+    from reslgan.mocap.retarget import load_canonical
 
     assert np.abs(load_canonical(own, "auto", FPS).positions - evaluated).max() < 1e-4
 
@@ -685,7 +686,7 @@ def test_stylize_library_writes_index_and_rejects(tiny_model: Path, shared_mocap
 def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
     """A stream of frames gives the offline stylisation (same R window) frame by frame, latency frames late."""
     from reslgan.inference.streaming import Streamer
-    from reslgan.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
+    from reslgan.train.models import Generator, GeneratorConfig, RefineConfig, RefineNet, save_trained
 
     positions = stylize.read_input(shared_mocap / CMU_WALK, FPS)[0].positions
     feats = features.encode(positions, FPS)
@@ -737,9 +738,9 @@ def test_posture_drop_keeps_a_real_turns_lean_into_its_curve(shared_mocap: Path)
     compares a turn with neutral motion turning the same way at the same rate, so that lean is not taken for the
     performer's own posture: through a stand-in network that returns its input, a real left and a real right turn
     (not among the reference's clips) keep their lean into the curve within 1 degree and their heading within 2."""
+    from reslgan.data.windows import window_starts
     from reslgan.evaluate import turns
-    from reslgan.posture import NeutralReference
-    from reslgan.windows import window_starts
+    from reslgan.inference.posture import NeutralReference
 
     def load(relpath: str) -> np.ndarray:
         return stylize.read_input(shared_mocap / relpath, FPS)[0].positions

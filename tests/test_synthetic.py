@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from scipy.ndimage import uniform_filter1d
 
-from reslgan import bvh, synthetic
-from reslgan.kinematics import motion_positions
-from reslgan.skeleton import CMU_UNIT_M
+from reslgan.data import synthetic
+from reslgan.mocap import bvh
+from reslgan.mocap.kinematics import motion_positions
+from reslgan.mocap.skeleton import CMU_UNIT_M
 
 J = {name: k for k, name in enumerate(synthetic.CMU31_NAMES)}
 FEET = [J["LeftFoot"], J["LeftToeBase"], J["RightFoot"], J["RightToeBase"]]
@@ -106,7 +107,7 @@ def test_clip_shape_tpose_frame_and_determinism() -> None:
 
 
 def test_clip_values_are_pinned() -> None:
-    # Frame 30 of one clip, as written before the rotation code moved to reslgan.rotations (its quaternion
+    # Frame 30 of one clip, as written before the rotation code moved to reslgan.mocap.rotations (its quaternion
     # arithmetic and scipy's Euler extraction agree to ~1e-12 degrees): refactors must not move the data.
     clip = synthetic.generate_clip("zombie", "walk", seed=3, seconds=0.5, subject="syn01")
     expected = {
@@ -131,7 +132,7 @@ def test_same_seed_gives_the_same_start_and_turning_for_every_style() -> None:
 
 
 def test_pipeline_drops_the_tpose_frame_and_retargets() -> None:
-    from reslgan import retarget
+    from reslgan.mocap import retarget
 
     clip = synthetic.generate_clip("neutral", "walk", seed=2, seconds=2.0)
     dropped = retarget.drop_tpose_frame(clip)

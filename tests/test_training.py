@@ -18,17 +18,17 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from reslgan import features, losses
-from reslgan.clips import Clip, write_store
+from reslgan.common.plots import read_log
+from reslgan.data import features
+from reslgan.data.clips import Clip, write_store
+from reslgan.data.shards import load_windows, write_shards
 from reslgan.inference import nets
-from reslgan.kinematics import forward_kinematics
-from reslgan.models import Generator, GeneratorConfig, load_refine, load_trained, resolve_device
-from reslgan.plots import read_log
-from reslgan.shards import load_windows, write_shards
-from reslgan.skeleton import CANONICAL
-from reslgan.train import PRESET_NAMES, TrainingDivergedError, resolve_config, variant_names
+from reslgan.mocap.kinematics import forward_kinematics
+from reslgan.mocap.skeleton import CANONICAL
+from reslgan.train import PRESET_NAMES, TrainingDivergedError, losses, resolve_config, variant_names
 from reslgan.train.checkpoint import checkpoint_dir, list_checkpoints
 from reslgan.train.gan import LOG_FIELDS, train_gan
+from reslgan.train.models import Generator, GeneratorConfig, load_refine, load_trained, resolve_device
 from reslgan.train.refine import pretrain_refine
 
 FPS = 30.0

@@ -14,7 +14,7 @@ import pytest
 import torch
 from conftest import REPO, workflow_copy
 
-from reslgan.shards import load_index
+from reslgan.data.shards import load_index
 
 SNAKEMAKE = Path(sys.executable).with_name("snakemake")
 
@@ -196,7 +196,7 @@ def test_headline_over_training_seeds(tmp_path: Path) -> None:
     for seed in (0, 1):
         notes = (work / "results" / "seeds" / str(seed) / "eval" / "summary.md").read_text()
         assert "judges loaded from results/judges (seeds [0, 1, 2])" in notes
-    from reslgan.models.record import load_model_file
+    from reslgan.inference.model_file import load_model_file
 
     a = load_model_file(work / "results" / "seeds" / "0" / "models" / "gan_full.npz")
     b = load_model_file(work / "results" / "seeds" / "1" / "models" / "gan_full.npz")
@@ -242,7 +242,7 @@ def test_offline_download_is_one_clear_error(tmp_path: Path) -> None:
 def test_fewshot_target(tmp_path: Path) -> None:
     """results/fewshot/summary.md: a style left out of R and G, added back from 1 and 2 clips, evaluated beside the
     model trained with it; the left-out model never saw the style, the added ones list it."""
-    from reslgan.models.record import load_model_file
+    from reslgan.inference.model_file import load_model_file
 
     work = workflow_copy(tmp_path)
     overlay = work / "fewshot.yaml"
@@ -292,9 +292,9 @@ def test_public_source_from_a_loopback_mirror_builds_the_shared_shards(tmp_path:
     import threading
     from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 
-    from reslgan.dataset import read_table
-    from reslgan.shards import load_windows
-    from reslgan.sources import pinned_table
+    from reslgan.data.dataset import read_table
+    from reslgan.data.shards import load_windows
+    from reslgan.data.sources import pinned_table
 
     www = tmp_path / "www"
     for row in read_table(pinned_table({})):

@@ -28,9 +28,9 @@ FORBIDDEN = ("torch", "scipy", "h5py", "pyarrow", "matplotlib", "pandas")
 PROBE = r"""
 import json, sys
 import reslgan
-from reslgan import bvh
-from reslgan.own_rig import rig_roles  # noqa: F401  (the add-on's rig report)
-from reslgan.retarget import FAMILIES, RetargetError  # noqa: F401
+from reslgan.mocap import bvh
+from reslgan.mocap.own_rig import rig_roles  # noqa: F401  (the add-on's rig report)
+from reslgan.mocap.retarget import FAMILIES, RetargetError  # noqa: F401
 
 src, joint_map = sys.argv[1:3]
 model = reslgan.load_model()
@@ -46,7 +46,8 @@ print(json.dumps({"files": files, "loaded": loaded}))
 
 def stylize_modules() -> list[Path]:
     """The reslgan module files a fresh interpreter imports to stylize (a synthetic walk on the CMU skeleton)."""
-    from reslgan import bvh, retarget, synthetic
+    from reslgan.data import synthetic
+    from reslgan.mocap import bvh, retarget
 
     with tempfile.TemporaryDirectory() as tmp:
         src, joint_map = Path(tmp) / "walk.bvh", Path(tmp) / "map.yaml"
@@ -83,7 +84,7 @@ def entries() -> list[tuple[Path, str]]:
     """Every (file, name in the zip), sorted by name."""
     items = [(f, f"reslgan_blender/{f.name}") for f in sorted(ADDON.glob("*.py"))]
     modules = stylize_modules()
-    data = sorted((PACKAGE / "rigs").glob("*.yaml")) + [PACKAGE / "release" / "model.npz"]
+    data = sorted((PACKAGE / "mocap" / "rigs").glob("*.yaml")) + [PACKAGE / "inference" / "model.npz"]
     for f in modules + data:
         items.append((f, f"reslgan_blender/lib/reslgan/{f.relative_to(PACKAGE).as_posix()}"))
     items += [(f, f"reslgan_blender/lib/{name}") for f, name in pyyaml_files()]
@@ -92,7 +93,7 @@ def entries() -> list[tuple[Path, str]]:
 
 def build(out: Path) -> list[str]:
     """Write the add-on zip to ``out`` (atomically); returns its entry names."""
-    from reslgan.atomic import atomic_output
+    from reslgan.common.atomic import atomic_output
 
     items = entries()
     out.parent.mkdir(parents=True, exist_ok=True)

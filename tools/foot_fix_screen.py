@@ -16,14 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan import features as feat
-from reslgan import footfix
+from reslgan.data import features as feat
+from reslgan.data.shards import load_index
 from reslgan.evaluate import metrics
 from reslgan.evaluate.select import select_inputs
-from reslgan.inference import stylize
-from reslgan.models import load_trained
-from reslgan.pace import action_group
-from reslgan.shards import load_index
+from reslgan.inference import footfix, stylize
+from reslgan.inference.pace import action_group
+from reslgan.train.models import load_trained
 
 #: The settings compared: no height fix (horizontal pins only), and margins in metres.
 SETTINGS = {"horizontal only": None, "margin 0": 0.0, "margin 1 cm": 0.01, "margin 2 cm": 0.02}

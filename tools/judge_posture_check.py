@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan.clips import load_clips
+from reslgan.data.clips import load_clips
+from reslgan.data.features import N_POSE
+from reslgan.data.shards import load_windows
 from reslgan.evaluate.judges import load_judges
-from reslgan.features import N_POSE
-from reslgan.pace import WALK_ACTIONS
-from reslgan.posture import performer_offsets
-from reslgan.shards import load_windows
+from reslgan.inference.pace import WALK_ACTIONS
+from reslgan.inference.posture import performer_offsets
 
 
 def main() -> None:

@@ -1,4 +1,4 @@
-"""Write reslgan/presets/public_mocap.tsv, the pinned table of the public files ``source: public`` downloads.
+"""Write reslgan/common/presets/public_mocap.tsv, the pinned table of the public files ``source: public`` downloads.
 
 Each row is one BVH file of a public GitHub repository, pinned by repository, commit, path, sha256 and size,
 with the labels the catalogue needs (action, style, subject, skeleton, fps). The rows come from a MANIFEST.tsv in
@@ -40,5 +40,5 @@ def pin(manifest: Path, out: Path) -> int:
 
 if __name__ == "__main__":
     manifest = Path(sys.argv[1]) if len(sys.argv) > 1 else REPO.parent / "shared" / "mocap" / "MANIFEST.tsv"
-    out = Path(sys.argv[2]) if len(sys.argv) > 2 else REPO / "reslgan" / "presets" / "public_mocap.tsv"
+    out = Path(sys.argv[2]) if len(sys.argv) > 2 else REPO / "reslgan" / "common" / "presets" / "public_mocap.tsv"
     print(f"{out}: {pin(manifest, out)} pinned files")

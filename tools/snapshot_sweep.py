@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from reslgan.evaluate.run import evaluate
-from reslgan.models.record import load_model_file
+from reslgan.inference.model_file import load_model_file
 from reslgan.train import checkpoint as ck
 
 

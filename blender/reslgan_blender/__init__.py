@@ -93,7 +93,7 @@ def stylize_armature(context, obj, style: str, *, strength: float = 1.0, pace: s
     wm = context.window_manager
     wm.progress_begin(0, 3)
     try:
-        from reslgan.retarget import drop_tpose_frame
+        from reslgan.mocap.retarget import drop_tpose_frame
 
         motion = action_io.read_action(context.scene, obj, current)
         cleaned = drop_tpose_frame(motion)  # as reslgan stylize does; the new action then starts a frame later

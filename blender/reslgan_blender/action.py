@@ -1,4 +1,4 @@
-"""Blender's side of the add-on: an armature's action read as a ``reslgan.motion.Motion``, and one written back.
+"""Blender's side of the add-on: an armature's action read as a ``reslgan.mocap.motion.Motion``, and one written back.
 
 Everything else the add-on does is the package's own Python API (``reslgan.stylize_motion``), so a rig is
 mapped, stylised and written back exactly as ``reslgan stylize`` does for a BVH file.
@@ -54,9 +54,9 @@ def scene_rate(scene) -> float:
 
 def read_action(scene, obj, action):
     """The armature ``obj`` playing ``action`` over its frame range, as a Motion at the scene's frame rate."""
-    from reslgan.motion import Motion
-    from reslgan.rotations import matrix_to_quat, quat_to_euler
-    from reslgan.skeleton import Skeleton
+    from reslgan.mocap.motion import Motion
+    from reslgan.mocap.rotations import matrix_to_quat, quat_to_euler
+    from reslgan.mocap.skeleton import Skeleton
 
     bones = _bones_parents_first(obj)
     names = [b.name for b in bones]
@@ -111,8 +111,8 @@ def write_action(obj, motion, name: str, first_frame: int):
     import bpy
     from mathutils import Matrix
 
-    from reslgan.kinematics import forward_kinematics
-    from reslgan.rotations import quat_to_matrix
+    from reslgan.mocap.kinematics import forward_kinematics
+    from reslgan.mocap.rotations import quat_to_matrix
 
     bones = [obj.data.bones[n] for n in motion.skeleton.names]
     world = np.array(obj.matrix_world)

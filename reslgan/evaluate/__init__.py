@@ -1,4 +1,5 @@
-"""Evaluation of stylised motion: metrics, the style/action judges, figures and the report.
+"""The evaluation stage: metrics, the style/action judges, baselines, figures, the report and the seed summary.
+May import every other stage (it measures what they make); nothing but the CLI imports it.
 
 Modules (import the one you need; only ``classifiers`` and ``run`` import torch):
 

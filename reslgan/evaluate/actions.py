@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from reslgan.features import TURN
+from reslgan.data.features import TURN
 
 #: Actions labelled by each window's own turning (the clip's label says walk or turn, the window says which).
 TURNABLE_ACTIONS = ("walk", "turn")

@@ -22,9 +22,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from reslgan.atomic import atomic_output
-from reslgan.features import N_FEATURES, ROOT
-from reslgan.windows import window_starts
+from reslgan.common.atomic import atomic_output
+from reslgan.data.features import N_FEATURES, ROOT
+from reslgan.data.windows import window_starts
 
 CHANNELS = ("all", "pose")
 

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan.atomic import write_text
+from reslgan.common.atomic import write_text
+from reslgan.data.shards import load_index
 from reslgan.evaluate.aggregate import read_csv_rows
 from reslgan.evaluate.report import markdown_table
-from reslgan.pace import WALK_ACTIONS
-from reslgan.shards import load_index
+from reslgan.inference.pace import WALK_ACTIONS
 
 
 def choose_clips(index_path: Path, style: str, n: int, seed: int) -> list[Path]:

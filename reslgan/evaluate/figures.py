@@ -14,10 +14,10 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
+from reslgan.common.plots import read_log, running_mean, save_figure
 from reslgan.evaluate.turns import TurnTrace
-from reslgan.footfix import contact_segments
-from reslgan.plots import read_log, running_mean, save_figure
-from reslgan.skeleton import CANONICAL
+from reslgan.inference.footfix import contact_segments
+from reslgan.mocap.skeleton import CANONICAL
 
 #: Joints of Fig. 5 (the paper plots the trunk: hips, spine, neck and head).
 TRUNK_JOINTS = ("Hips", "Spine", "Neck1", "Head")

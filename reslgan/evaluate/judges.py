@@ -26,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan import config
-from reslgan.atomic import write_text
+from reslgan.common import config
+from reslgan.common.atomic import write_text
+from reslgan.data.shards import SPLITS, load_stats, load_windows
 from reslgan.evaluate.actions import window_actions
 from reslgan.evaluate.classifiers import Ensemble, load_classifier, save_classifier, train_classifier
-from reslgan.models import torch_threads
-from reslgan.shards import SPLITS, load_stats, load_windows
+from reslgan.train.models import torch_threads
 
 #: name -> (label column, input channels)
 JUDGES = {"style": ("style", "all"), "style_pose": ("style", "pose"), "action": ("action", "pose")}

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reslgan import features as feat
-from reslgan.baselines import GramStyle
-from reslgan.clips import Clip
+from reslgan.data import features as feat
+from reslgan.data.clips import Clip
 from reslgan.evaluate import metrics, turns
 from reslgan.evaluate.actions import ACTION_CLASSES, TURNABLE_ACTIONS, window_actions
+from reslgan.evaluate.baselines import GramStyle
 from reslgan.evaluate.judges import Judges
-from reslgan.pace import action_group
+from reslgan.inference.pace import action_group
 
 
 def action_column(action: str, what: str) -> str:

@@ -13,10 +13,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy import linalg
 
-from reslgan import features as feat
-from reslgan.features import N_FEATURES, N_POSE, ROOT
-from reslgan.skeleton import CANONICAL
-from reslgan.windows import window_starts
+from reslgan.data import features as feat
+from reslgan.data.features import N_FEATURES, N_POSE, ROOT
+from reslgan.data.windows import window_starts
+from reslgan.mocap.skeleton import CANONICAL
 
 #: Joints whose motion carries each style (the paper: shoulders and hands for tired, forearms and hands for
 #: zombie). Styles not listed use ``DEFAULT_KEY_JOINTS``. A config ``key_joints`` table overrides this one.
@@ -53,7 +53,7 @@ def trajectory_errors(
     """How far the output's root path strays from the reference's: (mean distance, end-point displacement), metres.
 
     On world positions (T, 21, 3), the root being the floor projection of Hips. The clip is cut into
-    ``window_s`` windows (``reslgan.windows``; the whole clip if shorter); in each, both paths are taken
+    ``window_s`` windows (``reslgan.data.windows``; the whole clip if shorter); in each, both paths are taken
     relative to their own position at the window's first frame, and the distance between them is averaged
     over the window (mean distance) and read at its last frame (end-point displacement: how far off the
     input's destination the output ends after ``window_s`` seconds). Both are means over the windows.
@@ -137,7 +137,7 @@ def skating(
 ) -> tuple[float, float]:
     """Foot skating (share of frames where a foot slides while in contact, mean sliding speed m/s).
 
-    The definitions are those of ``reslgan.features.skating`` (contact: below ``height_m`` in two
+    The definitions are those of ``reslgan.data.features.skating`` (contact: below ``height_m`` in two
     consecutive frames; skating: in contact and faster than ``speed_mps`` horizontally). ``floor``
     defaults to the clip's own toe rest height (see there). The speed is NaN without any contact.
     """

@@ -24,12 +24,12 @@ import jinja2
 import numpy as np
 import yaml
 
-from reslgan.atomic import write_text
+from reslgan.common.atomic import write_text
 from reslgan.evaluate import goals as goals_table
 from reslgan.evaluate.actions import ACTION_CLASSES
 from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, STRENGTH_COLUMNS
 from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
-from reslgan.skeleton import CANONICAL
+from reslgan.mocap.skeleton import CANONICAL
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
 #: The model the verdict speaks for, and the action groups it is given for.

@@ -4,7 +4,7 @@ Methods: ``reslgan`` (the full model), every other trained variant under its own
 ``no_recon``, ``with_refine``, ``baseline`` ...), ``identity`` (output = input: the floor of the content
 errors), ``offset`` (no network: each input frame plus the style's mean local-pose offset from neutral over
 the train walks and turns, root kept, the input performer's own posture dropped as ``reslgan stylize`` drops it
-(``evaluate.posture``): the simplest thing that could work, ``reslgan.posture``) and ``gram``
+(``evaluate.posture``): the simplest thing that could work, ``reslgan.inference.posture``) and ``gram``
 (Gram-matrix optimisation toward the style's real train windows, the classic baseline). Every method gets the
 same whole clips and target styles (``gram`` only the first ``gram_max_clips`` clips, walks and turns first:
 it is an optimisation per clip) and goes through the same export as ``reslgan stylize``
@@ -18,7 +18,7 @@ one row), ``aggregate`` (tables, seeds), ``figures`` and ``report``. Outputs in 
 ``figures/*.png`` and ``report.html``; ``per_style.csv`` (every method's SRA, pose-only SRA and FMD per style,
 walks+turns and runs apart) and ``strength.csv`` (the full model at each of ``evaluate.strengths``: style
 against content, so a user can pick ``reslgan stylize --strength`` knowingly). The ``evaluate`` config keys
-and defaults: ``reslgan/presets/evaluate.yaml``.
+and defaults: ``reslgan/common/presets/evaluate.yaml``.
 """
 
 from __future__ import annotations
@@ -34,24 +34,25 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from reslgan import __version__, baselines, bvh, config, pace, posture
-from reslgan import features as feat
-from reslgan.atomic import write_text
-from reslgan.clips import Clip
-from reslgan.evaluate import aggregate, figures, metrics, turns
+from reslgan.common import __version__, config
+from reslgan.common.atomic import write_text
+from reslgan.data import features as feat
+from reslgan.data.clips import Clip
+from reslgan.data.shards import SPLITS, load_index, load_stats, load_windows
+from reslgan.evaluate import aggregate, baselines, figures, metrics, turns
 from reslgan.evaluate.goals import load_goals
 from reslgan.evaluate.judges import Judges, load_judges, train_judges
 from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_references
 from reslgan.evaluate.report import EvaluationSummary, MotionSample, csv_text, summary_markdown, write_report
 from reslgan.evaluate.report import verdict_method as report_method
 from reslgan.evaluate.select import data_counts, real_clips, select_inputs
-from reslgan.inference import stylize
+from reslgan.inference import pace, posture, stylize
 from reslgan.inference.options import StylizeOptions
+from reslgan.inference.pace import action_group
 from reslgan.inference.stylize import StylizedClip
-from reslgan.models import TrainedModel, TrainedRefine, load_refine, load_trained, resolve_device, torch_threads
-from reslgan.pace import action_group
-from reslgan.shards import SPLITS, load_index, load_stats, load_windows
+from reslgan.mocap import bvh
 from reslgan.train import variant_names
+from reslgan.train.models import TrainedModel, TrainedRefine, load_refine, load_trained, resolve_device, torch_threads
 
 BASELINE_METHODS = ("identity", "gram", "offset")
 #: Clip labels whose first input the report's turn figure shows.
@@ -68,8 +69,8 @@ def all_methods() -> tuple[str, ...]:
 
 
 def resolve_config(cfg: Mapping | None, extra_methods: Sequence[str] = ()) -> dict:
-    """``reslgan/presets/evaluate.yaml`` overridden by ``cfg`` (the ``evaluate`` section); unknown keys are an error.
-    ``extra_methods``: names of models given to ``evaluate`` under a name of their own (``named``)."""
+    """``reslgan/common/presets/evaluate.yaml`` overridden by ``cfg`` (the ``evaluate`` section); unknown keys are an
+    error. ``extra_methods``: names of models given to ``evaluate`` under a name of their own (``named``)."""
     out = config.merge(config.preset_file("evaluate"), dict(cfg or {}), "evaluate", "evaluate config")
     bad = [m for m in out["methods"] if m not in (*all_methods(), *extra_methods)]
     if bad:
@@ -399,7 +400,7 @@ class _Evaluation:
 
     def _pace_table(self, clips: list[Clip], measure: Measurer) -> list[dict]:
         """The full model with ``--pace style`` on the walks and turns, per style: style recognised, and whether the
-        warp kept the content (path error after arc-length alignment, touch-down order; ``reslgan.pace``)."""
+        warp kept the content (path error after arc-length alignment, touch-down order; ``reslgan.inference.pace``)."""
         if "reslgan" not in self.trained or not self.ecfg["pace_table"]:
             return []
         model, fps = self.trained["reslgan"], self.fps
@@ -430,7 +431,7 @@ class _Evaluation:
         bvh.write(result.motion(self.fps, source=f"{clip.name} {method} {style}".strip()), folder / f"{clip.name}.bvh")
         if not gif or method not in ecfg["sample_gif_methods"]:
             return None
-        from reslgan.preview import write_preview
+        from reslgan.inference.preview import write_preview
 
         path = folder / f"{clip.name}.gif"
         write_preview(result.input, result.final, self.fps, path, f"{clip.name}: {method} -> {style}",

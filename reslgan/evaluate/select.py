@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan.clips import Clip, load_clips
-from reslgan.shards import SPLITS
+from reslgan.data.clips import Clip, load_clips
+from reslgan.data.shards import SPLITS
 
 
 @dataclass

@@ -32,19 +32,19 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan import features
-from reslgan.clips import Clip
+from reslgan.data import features
+from reslgan.data.clips import Clip
+from reslgan.data.shards import load_index
 from reslgan.evaluate.judges import Judges, load_judges, log_stderr
 from reslgan.evaluate.select import clip_names, select_inputs
 from reslgan.inference import stylize
 from reslgan.inference.engine import TrainedModel, load_trained
-from reslgan.models import torch_threads
-from reslgan.models.record import load_adaptable, load_model_file, save_model
-from reslgan.pace import WALK_ACTIONS
-from reslgan.shards import load_index
+from reslgan.inference.model_file import load_adaptable, load_model_file, save_model
+from reslgan.inference.pace import WALK_ACTIONS
 from reslgan.train import checkpoint as ck
 from reslgan.train import resolve_config
 from reslgan.train.gan import train_gan
+from reslgan.train.models import torch_threads
 
 
 @dataclass

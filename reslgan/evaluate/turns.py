@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reslgan import features as feat
-from reslgan.filters import gaussian_taps, scipy_radius, smooth
-from reslgan.skeleton import CANONICAL
+from reslgan.data import features as feat
+from reslgan.data.filters import gaussian_taps, scipy_radius, smooth
+from reslgan.mocap.skeleton import CANONICAL
 
 _HIPS, _NECK = CANONICAL.index("Hips"), CANONICAL.index("Neck1")
 _HIP_JOINTS = (CANONICAL.index("LeftUpLeg"), CANONICAL.index("RightUpLeg"))

@@ -1,7 +1,8 @@
-"""Torch-free inference: the output stage (``output``), G and R in numpy (``nets``), a loaded model (``engine``),
-a clip or a file stylised (``stylize``), folders of them (``batch``) and one frame at a time (``streaming``).
+"""The stylize stage, torch-free: the model file (``model_file``) and the bundled model (``bundled``), G and R in
+numpy (``nets``), a loaded model (``engine``), the output stage (``output``), the stylize choices (``options``),
+the input performer's posture (``posture``), pace (``pace``), the foot fix (``footfix``), a clip or a file
+stylised (``stylize``), folders of them (``batch``), one frame at a time (``streaming``) and previews.
 
-Nothing here imports torch or scipy: these run with numpy alone (and PyYAML for rig files), e.g. inside
-Blender's Python. They may import the motion, skeleton and data-stage modules of ``reslgan`` (retarget,
-features, footfix, pace, posture), never evaluation or training.
+Nothing here imports torch or scipy: it runs with numpy alone (and PyYAML for rig files), e.g. inside
+Blender's Python. It may import ``common``, ``mocap`` and ``data``, never ``train``, ``evaluate`` or ``release``.
 """

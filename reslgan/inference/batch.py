@@ -13,10 +13,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from reslgan.inference.bundled import resolve_model
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.options import DEFAULT, StylizeOptions
 from reslgan.inference.stylize import FileJob, StylizeReport, check_style, load_model, stylize_files
-from reslgan.release import resolve_model
 
 #: Inputs per ``stylize_files`` call: enough clips for the batched networks, few enough to keep memory small.
 CHUNK = 16
@@ -200,7 +200,7 @@ def stylize_library(
     written file) and ``rejects.tsv`` (file, stage, reason). ``styles`` None: every style of the model.
     ``on_bad_input="fail"`` stops with the first bad input's message (the files written so far stay).
     """
-    from reslgan.atomic import write_tsv
+    from reslgan.common.atomic import write_tsv
 
     if on_bad_input not in ("skip", "fail"):
         raise ValueError(f"on_bad_input must be 'skip' or 'fail', got {on_bad_input!r}")

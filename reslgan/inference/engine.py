@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from reslgan.filters import blend_weights
+from reslgan.data.filters import blend_weights
+from reslgan.data.windows import window_starts
 from reslgan.inference import nets, output
-from reslgan.models.record import ModelRecord, load_model_file, load_neutral_windows
-from reslgan.posture import NeutralReference
-from reslgan.windows import window_starts
+from reslgan.inference.model_file import ModelRecord, load_model_file, load_neutral_windows
+from reslgan.inference.posture import NeutralReference
 
 #: Clips padded into one G batch are grouped so the padding wastes at most this share of the frames.
 _PAD_SLACK = 0.25
@@ -63,7 +63,7 @@ class TrainedModel:
 
     @property
     def paces(self) -> dict[str, float]:
-        """Style -> walking pace relative to neutral, measured on the training walks (``reslgan.pace``)."""
+        """Style -> walking pace relative to neutral, measured on the training walks (``reslgan.inference.pace``)."""
         return self.record.paces
 
     @property

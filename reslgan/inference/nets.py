@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from reslgan.features import HIPS_HORIZONTAL
+from reslgan.data.features import HIPS_HORIZONTAL
 
 State = list[tuple[np.ndarray, np.ndarray]]
 

@@ -11,8 +11,8 @@ import os
 from dataclasses import dataclass
 
 from reslgan.inference.output import check_strength
-from reslgan.pace import check_pace
-from reslgan.posture import check_posture
+from reslgan.inference.pace import check_pace
+from reslgan.inference.posture import check_posture
 
 RIGS = ("own", "canonical")  # what an output is written on: the input's own skeleton (default) or the canonical one
 

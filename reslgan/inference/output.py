@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from reslgan.features import ROOT
-from reslgan.filters import gaussian_taps, output_radius, smooth
+from reslgan.data.features import ROOT
+from reslgan.data.filters import gaussian_taps, output_radius, smooth
 
 REFINE_MODES = ("full", "delta", "none")
 #: Style strength: 0 is the input exactly, 1 the model's output, 2 twice its change.
@@ -57,18 +57,24 @@ def apply_change(neutral: Any, change: Any, strength: float) -> Any:
     return neutral + (change if strength == 1.0 else strength * change)
 
 
+def change(mode: str, motion: Any, neutral: Any, r_motion: Any = None, r_neutral: Any = None) -> Any:
+    """The change from the input ``neutral`` that ``mode`` makes of G's ``motion`` (before any low-pass):
+    ``full``: R(M) - I, ``delta``: R(M) - R(I), ``none``: M - I. The one place the modes are spelled out: the
+    engine, the stream (window by window) and training (through ``combine``) all call it."""
+    if check_mode(mode) == "full":
+        return r_motion - neutral
+    return r_motion - r_neutral if mode == "delta" else motion - neutral
+
+
 def combine(mode: str, motion: Any, neutral: Any, r_motion: Any = None, r_neutral: Any = None,
             lowpass: Callable[[Any], Any] | None = None, strength: float = 1.0) -> Any:
     """The stylised motion (normalised) of G's ``motion`` for input ``neutral``; ``r_motion``/``r_neutral`` are
     R's outputs where ``refined_inputs(mode)`` asks for them; ``lowpass`` filters the change along time (None:
-    off). Works on numpy arrays and torch tensors alike."""
-    check_mode(mode)
-    if mode == "full":
+    off; ``full`` is never low-passed). Works on numpy arrays and torch tensors alike."""
+    if check_mode(mode) == "full":
         return r_motion if strength == 1.0 else apply_change(neutral, r_motion - neutral, strength)
-    change = r_motion - r_neutral if mode == "delta" else motion - neutral
-    if lowpass is not None:
-        change = lowpass(change)
-    return apply_change(neutral, change, strength)
+    delta = change(mode, motion, neutral, r_motion, r_neutral)
+    return apply_change(neutral, delta if lowpass is None else lowpass(delta), strength)
 
 
 def lowpass_numpy(sigma: float) -> Callable[[np.ndarray], np.ndarray] | None:

@@ -23,21 +23,26 @@ the default preset and a 16-frame refine window: 0.68 s; R runs once per hop, so
 R with the streamer's window and hop, except on the last ``refine_window`` frames: offline adds one window
 flush with the clip's end, which a stream cannot know in advance (``flush`` adds it when the stream ends).
 The foot fix needs whole contact segments, so streams are not foot-fixed; the model's foot-contact loss is
-what keeps their feet. ``reslgan.own_rig.stream_on_own_rig`` puts streamed frames back on the input's own rig.
+what keeps their feet. ``stream_on_own_rig`` puts streamed frames back on the input's own rig.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from reslgan import features as feat
-from reslgan.filters import blend_weights
+from reslgan.data import features as feat
+from reslgan.data.filters import blend_weights
 from reslgan.inference import output
 from reslgan.inference.engine import TrainedModel
-from reslgan.kinematics import forward_kinematics, inverse_kinematics
-from reslgan.skeleton import CANONICAL
+from reslgan.mocap.kinematics import forward_kinematics, inverse_kinematics
+from reslgan.mocap.skeleton import CANONICAL
+
+if TYPE_CHECKING:
+    from reslgan.mocap.motion import Motion
+    from reslgan.mocap.retarget import Retargeted
 
 
 @dataclass
@@ -191,10 +196,10 @@ class CrowdStreamer:
         m = self._m[start:stop].transpose(1, 0, 2)
         x = self._x[start:stop].transpose(1, 0, 2)
         if self.mode == "full":
-            change = self.model.refine(m) - x
-        else:  # delta: R(M) - R(I)
+            change = output.change("full", m, x, self.model.refine(m))
+        else:  # delta: R on M and I in one batch
             y = self.model.refine(np.concatenate([m, x]))
-            change = y[: self.n_chars] - y[self.n_chars :]
+            change = output.change("delta", m, x, y[: self.n_chars], y[self.n_chars :])
         w = self.blend if blended else np.ones((stop - start, 1, 1), np.float32)
         self._acc.grow(stop)
         self._norm.grow(stop)
@@ -219,7 +224,7 @@ class CrowdStreamer:
 
     def _changes(self, idx: np.ndarray | slice) -> np.ndarray:
         if self.mode == "none":
-            return self._m[idx] - self._x[idx]
+            return output.change("none", self._m[idx], self._x[idx])
         return self._acc[idx] / self._norm[idx]
 
     def _emit(self, final: bool) -> list[list[StreamFrame]]:
@@ -298,6 +303,17 @@ class CrowdStreamer:
         self._advance_features(n, final=True)
         self._advance_refine(final=True)
         return self._emit(final=True)
+
+
+def stream_on_own_rig(target: Retargeted, frames: list[StreamFrame], fps: float) -> Motion:
+    """Streamed frames (of ``target.positions`` pushed at the model's ``fps``) on the rig ``target`` was read
+    from: a clip of those frames at the model's rate, each as the file path writes it on the own rig (a game loop
+    takes its Euler angles and translations frame by frame; ``own_rig.frames_on_own_rig``)."""
+    from reslgan.mocap.own_rig import frames_on_own_rig
+
+    index = np.array([f.index for f in frames], dtype=np.int64)
+    return frames_on_own_rig(target, index, np.stack([f.quats for f in frames]), np.stack([f.root for f in frames]),
+                             fps)  # fmt: skip
 
 
 class Streamer:

@@ -5,7 +5,7 @@ CMU T-pose frame, retarget onto the canonical skeleton at the model's frame rate
 on the features (``reslgan.inference``: numpy, no torch), decode from the input's own start position and
 heading, project onto the canonical skeleton once (IK), pin the feet where the input had them planted (on by
 default; the legs' rotations of that IK are re-solved, ``kinematics.refit_chain``) and write BVH: on the
-input's own rig by default (``reslgan.own_rig``: its joints, OFFSETs, CHANNELS and frame time), or on the
+input's own rig by default (``reslgan.mocap.own_rig``: its joints, OFFSETs, CHANNELS and frame time), or on the
 canonical skeleton (``rig="canonical"``).
 ``stylize_clips`` is that path for canonical positions (many clips through the networks together), and the
 evaluation calls it too, so its numbers are those of exactly the motion a user gets in the file;
@@ -28,16 +28,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from reslgan.inference.bundled import resolve_model
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.options import DEFAULT, StylizeOptions
-from reslgan.pace import pace_factor, warp
-from reslgan.posture import offset_size, performer_posture
-from reslgan.release import resolve_model
-from reslgan.skeleton import CANONICAL
+from reslgan.inference.pace import pace_factor, warp
+from reslgan.inference.posture import offset_size, performer_posture
+from reslgan.mocap.skeleton import CANONICAL
 
 if TYPE_CHECKING:
-    from reslgan.motion import Motion
-    from reslgan.retarget import Retargeted
+    from reslgan.mocap.motion import Motion
+    from reslgan.mocap.retarget import Retargeted
 
 
 @dataclass
@@ -114,14 +114,14 @@ class StylizedClip:
         return self.final if self.before_fix is None else self.before_fix
 
     def motion(self, fps: float, source: str = "") -> Motion:
-        """The final motion as a canonical clip (Euler ZYX), ready for ``reslgan.bvh.write``."""
-        from reslgan.motion import from_quaternions
+        """The final motion as a canonical clip (Euler ZYX), ready for ``reslgan.mocap.bvh.write``."""
+        from reslgan.mocap.motion import from_quaternions
 
         return from_quaternions(CANONICAL, self.quats, self.root, fps, order="ZYX", source=source)
 
 
 def _fk(quats: np.ndarray, root: np.ndarray) -> np.ndarray:
-    from reslgan.kinematics import forward_kinematics
+    from reslgan.mocap.kinematics import forward_kinematics
 
     translations = np.broadcast_to(CANONICAL.offsets, (*quats.shape[:2], 3)).copy()
     translations[:, 0] = root
@@ -130,7 +130,7 @@ def _fk(quats: np.ndarray, root: np.ndarray) -> np.ndarray:
 
 def load_model(model_path: str | os.PathLike | None = None) -> TrainedModel:
     """The trained GAN model file as a ``TrainedModel`` (ValueError naming the file when it is not one); None: the
-    model bundled with reslgan (``reslgan.release``)."""
+    model bundled with reslgan (``reslgan.inference.bundled``)."""
     from reslgan.inference.engine import load_trained
 
     return load_trained(resolve_model(model_path))
@@ -156,7 +156,7 @@ def stylize_features(model: TrainedModel, features: np.ndarray, style: str, *, s
 
 def bone_length_error(positions: np.ndarray) -> float:
     """Max |bone length - canonical bone length| (m) over frames and bones."""
-    from reslgan.features import bone_lengths
+    from reslgan.data.features import bone_lengths
 
     return float(np.abs(bone_lengths(positions) - CANONICAL.bone_lengths()[1:]).max())
 
@@ -175,7 +175,7 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
     """The exported motion of decoded output positions ``raw`` (T, 21, 3) for the input ``positions``.
 
     One IK onto the canonical skeleton; with ``fix_feet`` the feet are then pinned during the input's contacts
-    (``reslgan.footfix``, pins following the input foot) and the legs of that IK re-solved onto the fix
+    (``reslgan.inference.footfix``, pins following the input foot) and the legs of that IK re-solved onto the fix
     (``kinematics.refit_chain``: the fix keeps canonical bone lengths, so this reproduces it exactly).
     ``dropped`` (63,): the posture taken off the input's pose before G, as much of it as was taken (``--posture
     drop`` times the strength); the planted feet are brought to the heights G's input had, not back to the
@@ -184,8 +184,9 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
     into old, seed 0: mean knee angle 138 degrees in G's output, 157 after the fix; 141 with this and the pin at
     the mean).
     """
-    from reslgan import features, footfix
-    from reslgan.kinematics import inverse_kinematics, refit_chain
+    from reslgan.data import features
+    from reslgan.inference import footfix
+    from reslgan.mocap.kinematics import inverse_kinematics, refit_chain
 
     if not np.isfinite(raw).all():
         raise ValueError("the model produced NaN or infinite values; the model file may be broken")
@@ -210,13 +211,13 @@ def stylize_clips(
 
     ``options.strength`` scales the change from the input (0: the input, 1: the model, up to 2). ``options.pace``:
     ``keep`` the input's timing, ``style`` the style's walking pace, or a playback speed: G runs at the performer's
-    own pace, and its output and the input are then time-warped as a whole (``reslgan.pace``), so a clip's
+    own pace, and its output and the input are then time-warped as a whole (``reslgan.inference.pace``), so a clip's
     ``input`` is the warped one and its frame count may change; the foot fix follows the warped input.
     ``options.posture``: ``drop`` (default) takes the input performer's own posture (``posture.performer_posture``)
     off its pose before G, so the output stands as the style does; ``keep`` adds the style's change to the input's
     own posture. The dropped posture is part of the change the strength scales (strength 0 is still the input
     exactly)."""
-    from reslgan import features
+    from reslgan.data import features
 
     for style in styles:
         check_style(model, style)
@@ -276,7 +277,7 @@ def read_input(
     in_bvh: str | os.PathLike, fps: float, *, skeleton: str | os.PathLike = "auto", fps_in: float | None = None
 ) -> tuple[Retargeted, bool]:
     """Read and retarget a BVH at ``fps`` (``retarget.load_canonical``); returns (Retargeted, dropped_tpose)."""
-    from reslgan.retarget import load_canonical
+    from reslgan.mocap.retarget import load_canonical
 
     result = load_canonical(in_bvh, skeleton, fps, fps_in)
     return result, result.dropped_tpose
@@ -288,9 +289,9 @@ def output_motion(
     """The final motion of ``clip`` as a clip to write: on the rig of ``target`` (the input it was made from)
     at the input's frame time (``options.rig == "own"``), or on the canonical skeleton (Euler ZYX) at the model's
     rate; ``options.fps`` resamples either."""
-    from reslgan.kinematics import resample
-    from reslgan.motion import from_quaternions
-    from reslgan.own_rig import on_own_rig
+    from reslgan.mocap.kinematics import resample
+    from reslgan.mocap.motion import from_quaternions
+    from reslgan.mocap.own_rig import on_own_rig
 
     source = target.rig.motion.source if target.rig is not None else ""
     if options.rig == "own":
@@ -308,7 +309,7 @@ def clip_report(
     clip: StylizedClip, motion: Motion, target: Retargeted, dropped: bool, style: str, in_bvh: Path, out_bvh: Path,
     model_fps: float, options: StylizeOptions, seconds: float,
 ) -> StylizeReport:  # fmt: skip
-    from reslgan import features
+    from reslgan.data import features
 
     return StylizeReport(
         input=str(in_bvh), output=str(out_bvh), style=style, family=target.family, rig=options.rig,
@@ -337,9 +338,9 @@ def stylize_files(
     """read -> ``stylize_clips`` -> ``output_motion`` -> BVH for many inputs, each into its styles, the networks
     running on all of them at once. Returns (clip, report) per written file and (input, error) per input that
     failed (an unreadable BVH, an unknown skeleton, a clip too short): one bad input never stops the others."""
-    from reslgan import bvh
-    from reslgan.bvh import BVHError
-    from reslgan.retarget import RetargetError
+    from reslgan.mocap import bvh
+    from reslgan.mocap.bvh import BVHError
+    from reslgan.mocap.retarget import RetargetError
 
     expected = (BVHError, RetargetError, ValueError, OSError)
     failed: list[tuple[Path, Exception]] = []
@@ -400,7 +401,7 @@ def stylize_file(
     model = load_model(model_path) if model is None else model
     check_style(model, style)  # fail before reading the BVH
     if preview is not None:
-        from reslgan.preview import preview_targets
+        from reslgan.inference.preview import preview_targets
 
         preview_targets(preview)  # an unwritable preview path fails before any work
     in_bvh, out_bvh = Path(in_bvh), Path(out_bvh)
@@ -409,7 +410,7 @@ def stylize_file(
         raise failed[0][1]
     clip, report = done[0]
     if preview is not None:
-        from reslgan.preview import write_preview
+        from reslgan.inference.preview import write_preview
 
         written = write_preview(clip.input, clip.final, model.fps, preview, title=f"{in_bvh.name} -> {style}")
         report.previews = [str(p) for p in written]
@@ -423,7 +424,7 @@ def stylize_motion(
     """``stylize_file`` for a clip already in memory (a tool that holds a ``Motion``, e.g. read from a scene):
     the stylised clip, on its own rig or the canonical one as ``options.rig`` says, and every stage of it on the
     canonical skeleton. Same options, defaults and errors as ``stylize_file``."""
-    from reslgan.retarget import canonical_clip
+    from reslgan.mocap.retarget import canonical_clip
 
     check_style(model, style)
     target = canonical_clip(motion, options.skeleton, model.fps, options.fps_in)

@@ -1,47 +1,21 @@
-"""The model that ships: ``model.npz`` beside this file, what stylize uses when no model file is given.
+"""Release files: a trained model written with a record of where it came from (the workflow's ``release_model``).
 
-Why in the package: a user who installs reslgan can stylize a file at once, without a training run. The file is
-an ordinary model file (``reslgan.models.record``, pickle-free npz) whose record says where it came from
-(``ModelRecord.extra["release"]``: the data it was trained on and its licence, the commit, the training config
-and the workflow target that made it). It is never written by hand: the workflow target
-``results/release/model.npz`` (rule ``release_model``) writes it from the selected default model, and
-``make bundle-model`` copies that file here. torch-free (numpy only), like the rest of inference.
+Why a record: the model that ships (``reslgan.inference.bundled``: what stylize uses when no model file is
+given) must say what it was trained on and under which licence, the commit, the training config and the
+workflow target that made it (``ModelRecord.extra["release"]``). The file is never written by hand: the target
+``results/release/model.npz`` writes it from the selected default model, and ``make bundle-model`` copies that
+file into the package. torch-free (numpy only). May import ``common``, ``data`` and ``inference``.
 """
 
 from __future__ import annotations
 
 import os
-from importlib import resources
 from pathlib import Path
 
-#: The bundled model file's name inside this package.
-BUNDLED_NAME = "model.npz"
-#: What a release record holds (``release_record``).
+from reslgan.inference.bundled import RELEASE_TARGET
+
+#: What a release record holds (``reslgan.inference.bundled.release_record``).
 RELEASE_FIELDS = ("data", "licence", "commit", "config", "target")
-#: The workflow target that makes a release model file.
-RELEASE_TARGET = "results/release/model.npz"
-
-
-def bundled_model() -> Path:
-    """The bundled model file's path; FileNotFoundError saying what to do when this install has none."""
-    path = Path(str(resources.files(__name__).joinpath(BUNDLED_NAME)))
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: this reslgan install has no bundled model; give a model file with "
-                                f"--model FILE, or make one: snakemake -j2 {RELEASE_TARGET} and make bundle-model")
-    return path
-
-
-def resolve_model(path: str | os.PathLike | None) -> Path:
-    """``path`` itself, or the bundled model when it is None: the one place a missing ``--model`` is resolved."""
-    return bundled_model() if path is None else Path(path)
-
-
-def release_record(path: str | os.PathLike | None = None) -> dict:
-    """The release record of a model file (default: the bundled one); {} for a file that is not a release."""
-    from reslgan.models.record import load_model_file
-
-    record = load_model_file(resolve_model(path))[0]
-    return dict(record.extra.get("release", {}))
 
 
 def write_release(model: str | os.PathLike, out: str | os.PathLike, *, data: dict, licence: str, commit: str,
@@ -50,7 +24,7 @@ def write_release(model: str | os.PathLike, out: str | os.PathLike, *, data: dic
     ``data`` (what it was trained on), ``licence`` (of that data, which the model inherits), ``commit`` and
     ``config`` (the resolved training config). ValueError naming the file when ``model`` holds no add-style part
     (the bundled model can learn new styles too)."""
-    from reslgan.models.record import load_adaptable, save_model
+    from reslgan.inference.model_file import load_adaptable, save_model
 
     record, generator, refine, adaptation = load_adaptable(model)
     record.extra = {**record.extra, "release": {"data": data, "licence": licence, "commit": commit,
@@ -61,7 +35,7 @@ def write_release(model: str | os.PathLike, out: str | os.PathLike, *, data: dic
 def data_summary(index_path: str | os.PathLike) -> dict:
     """What a model was trained on, from its shards' index: the train clips per style and per source folder (the
     folders below the sources' common root), and the split's window count."""
-    from reslgan.shards import load_index
+    from reslgan.data.shards import load_index
 
     cols = load_index(Path(index_path))
     train = cols["split"] == "train"

@@ -1,10 +1,13 @@
-"""Training configuration: presets and variants (YAML files in ``reslgan/presets``), and their validation.
+"""The training stage: the torch networks (``models``), losses, batches, the one training loop, the refine-net
+and GAN steps, checkpoints and ``add_style``; here, the training configuration: presets and variants (YAML
+files in ``reslgan/common/presets``), and their validation. May import ``common``, ``mocap``, ``data`` and
+``inference``, never ``evaluate`` or ``release``.
 
 A training config is a plain dict (the ``train`` section of config.yaml) with sections ``refine``,
 ``generator``, ``discriminator``, ``gan`` and ``inference``; ``preset`` picks the base values
-(``default``: ``reslgan/presets/default.yaml``; ``paper`` or ``ci``: the ``train`` section of
-``reslgan/presets/<name>.yaml`` over it) and every other key overrides one of them. A GAN ``variant``
-(``reslgan/presets/variants.yaml``) is one more set of overrides on top. Unknown keys are an error
+(``default``: ``reslgan/common/presets/default.yaml``; ``paper`` or ``ci``: the ``train`` section of
+``reslgan/common/presets/<name>.yaml`` over it) and every other key overrides one of them. A GAN ``variant``
+(``reslgan/common/presets/variants.yaml``) is one more set of overrides on top. Unknown keys are an error
 naming the dotted key, so a typo never silently trains with a default. docs/training_config.md
 explains every key.
 """
@@ -14,7 +17,7 @@ from __future__ import annotations
 import copy
 from functools import cache
 
-from reslgan import config
+from reslgan.common import config
 
 PRESET_NAMES = config.PRESET_NAMES
 #: ``reslgan add-style`` defaults (``reslgan.train.add_style``; here so the CLI's parser needs no torch).
@@ -30,7 +33,7 @@ class TrainingDivergedError(RuntimeError):
 
 
 def merge(base: dict, override: dict, where: str = "") -> dict:
-    """``reslgan.config.merge`` for training configs (messages point at docs/training_config.md)."""
+    """``reslgan.common.config.merge`` for training configs (messages point at docs/training_config.md)."""
     try:
         return config.merge(base, override, where, "training config")
     except ValueError as exc:
@@ -55,7 +58,7 @@ def _variants() -> dict:
 
 
 def variant_names() -> tuple[str, ...]:
-    """Every GAN variant ``reslgan/presets/variants.yaml`` defines, ``full`` first."""
+    """Every GAN variant ``reslgan/common/presets/variants.yaml`` defines, ``full`` first."""
     return config.variant_names()
 
 

@@ -6,8 +6,8 @@ of each, learnt here; every shared weight and every known style's rows are froze
 so a known style's output cannot change (a test holds it), and a few clips cannot overfit millions of weights.
 
 - G's posture row is the clips' mean pose offset from the model's neutral windows moving at the same speed
-  (``reslgan.posture``, as in training), and stays there by default (``posture_lr`` 0); its embedding and D's row
-  are learnt, starting from the rows of the known style whose posture row points most nearly the way the clips'
+  (``reslgan.inference.posture``, as in training), and stays there by default (``posture_lr`` 0); its embedding and
+  D's row are learnt, starting from the rows of the known style whose posture row points most nearly the way the clips'
   offset does (cosine; ``init="nearest"``, the default; ``"mean"``: the mean of the known styles' rows, and the
   fallback for a model without a posture prior). Why nearest: from the mean of the known rows, youthful added to
   the shared base without it (10 clips, draws 0 and 1) read pose-only youthful on 0.56 and 0.67 of the val
@@ -28,7 +28,7 @@ so a known style's output cannot change (a test holds it), and a few clips canno
   and action recognised 0 %), while matching D's features kept the action and reached the style (see
   docs/results.md). D's new row is still trained as the new style's critic (WGAN-GP), for the score below and for
   the model file.
-- The neutral inputs, D and its config come from the model file (``reslgan.models.record.Adaptation``).
+- The neutral inputs, D and its config come from the model file (``reslgan.inference.model_file.Adaptation``).
 - The new rows are averaged over the last half of the steps (the saved model depends less on where it stopped).
 
 The scores printed at the end are the model's own, since the project's judges know only the trained styles:
@@ -51,15 +51,16 @@ import torch
 from torch.func import functional_call
 from tqdm import tqdm
 
-from reslgan import features, losses, retarget
-from reslgan.features import N_POSE
+from reslgan.data import features
+from reslgan.data.features import N_POSE
+from reslgan.data.windows import window_starts
 from reslgan.inference.batch import collect_inputs
-from reslgan.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
-from reslgan.models.record import Adaptation, ModelRecord, load_adaptable, save_model
-from reslgan.pace import action_group, style_paces
-from reslgan.posture import nearest_in_pool, root_descriptors, window_posture_offsets
-from reslgan.train import ADD_STYLE_LR, ADD_STYLE_POSTURE_LR, ADD_STYLE_STEPS
-from reslgan.windows import window_starts
+from reslgan.inference.model_file import Adaptation, ModelRecord, load_adaptable, save_model
+from reslgan.inference.pace import action_group, style_paces
+from reslgan.inference.posture import nearest_in_pool, root_descriptors, window_posture_offsets
+from reslgan.mocap import retarget
+from reslgan.train import ADD_STYLE_LR, ADD_STYLE_POSTURE_LR, ADD_STYLE_STEPS, losses
+from reslgan.train.models import Discriminator, DiscriminatorConfig, refine_output, torch_networks, torch_threads
 
 #: Windows of the new clips start every window / CLIP_HOPS frames (denser than the data stage: few clips).
 CLIP_HOPS = 4

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from reslgan.atomic import atomic_output, write_text
-from reslgan.models import save_torch
+from reslgan.common.atomic import atomic_output, write_text
+from reslgan.train.models import save_torch
 
 
 def checkpoint_dir(out_path: str | Path) -> Path:

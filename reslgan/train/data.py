@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from reslgan.posture import nearest_in_pool, root_descriptors
-from reslgan.shards import load_stats, load_windows
+from reslgan.data.shards import load_stats, load_windows
+from reslgan.inference.posture import nearest_in_pool, root_descriptors
 
 #: Independent random streams of one run (mixed into the seed so they never coincide).
 _STREAM_REFINE, _STREAM_NEUTRAL, _STREAM_STYLE = 11, 12, 13

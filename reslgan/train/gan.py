@@ -3,7 +3,7 @@
 Per step: G stylises a batch of neutral windows toward a random target style each; D takes
 ``d_steps`` updates on real windows of those styles (drawn as ``gan.pairing`` says) versus G's
 (detached) output; then G takes one update on adversarial + refinement + reconstruction losses
-(weights in config; a variant, ``reslgan/presets/variants.yaml``, overrides some of them, and a term
+(weights in config; a variant, ``reslgan/common/presets/variants.yaml``, overrides some of them, and a term
 with weight 0 is still computed without gradient and logged so runs compare). RMSprop for both; G's
 learning rate is constant for ``decay_start_epoch`` epochs then decays by ``lr_gamma`` per epoch. One
 epoch is one pass over the neutral train windows. With ``gan.select_every`` the run also keeps its model every so
@@ -26,9 +26,14 @@ import numpy as np
 import torch
 from torch.optim.lr_scheduler import LRScheduler
 
-from reslgan import losses
-from reslgan.features import N_POSE
-from reslgan.models import (
+from reslgan.data.features import N_POSE
+from reslgan.inference.pace import WALK_ACTIONS, style_paces
+from reslgan.inference.posture import performer_offsets, window_posture_offsets
+from reslgan.train import checkpoint as ck
+from reslgan.train import losses, resolve_config, total_steps
+from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles
+from reslgan.train.loop import Run, check_finite, file_hash, publish, run_loop, seed_everything, stats_fingerprint
+from reslgan.train.models import (
     Discriminator,
     DiscriminatorConfig,
     Generator,
@@ -39,12 +44,6 @@ from reslgan.models import (
     save_trained,
     torch_threads,
 )
-from reslgan.pace import WALK_ACTIONS, style_paces
-from reslgan.posture import performer_offsets, window_posture_offsets
-from reslgan.train import checkpoint as ck
-from reslgan.train import resolve_config, total_steps
-from reslgan.train.data import GanBatch, GanBatches, load_window_set, target_styles
-from reslgan.train.loop import Run, check_finite, file_hash, publish, run_loop, seed_everything, stats_fingerprint
 
 LOG_FIELDS = (
     "epoch", "d_loss", "d_adv", "gp", "w_dist", "g_loss", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS, "lr_g",

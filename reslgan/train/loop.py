@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from reslgan.plots import loss_curves
+from reslgan.common.plots import loss_curves
 from reslgan.train import TrainingDivergedError
 from reslgan.train import checkpoint as ck
 

@@ -13,11 +13,11 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 
-from reslgan.models import RefineConfig, RefineNet, resolve_device, save_refine, torch_threads
 from reslgan.train import checkpoint as ck
 from reslgan.train import resolve_config, total_steps
 from reslgan.train.data import RefineBatches, load_window_set
 from reslgan.train.loop import Run, check_finite, publish, run_loop, seed_everything, stats_fingerprint
+from reslgan.train.models import RefineConfig, RefineNet, resolve_device, save_refine, torch_threads
 
 LOG_FIELDS = ("epoch", "loss", "val_loss", "lr")
 CURVE_COLUMNS = ("loss", "val_loss")

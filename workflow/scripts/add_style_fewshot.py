@@ -1,8 +1,8 @@
 """Snakemake script of rule add_style_fewshot: unpack, then call reslgan.evaluate.fewshot.add_from_split."""
 from pathlib import Path
 
+from reslgan.common.logs import log_to
 from reslgan.evaluate.fewshot import add_from_split
-from reslgan.logs import log_to
 
 shards = Path(snakemake.input.shards)  # noqa: F821
 with log_to(snakemake.log[0]):  # noqa: F821

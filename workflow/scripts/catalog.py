@@ -1,6 +1,6 @@
-"""Snakemake script of rule catalog: unpack, then call reslgan.sources.dir_catalog."""
-from reslgan.logs import log_to
-from reslgan.sources import dir_catalog
+"""Snakemake script of rule catalog: unpack, then call reslgan.data.sources.dir_catalog."""
+from reslgan.common.logs import log_to
+from reslgan.data.sources import dir_catalog
 
 with log_to(snakemake.log[0]):  # noqa: F821
     dir_catalog(

@@ -1,6 +1,6 @@
-"""Snakemake script of rule download: unpack, then call reslgan.sources.cmu_catalog."""
-from reslgan.logs import log_to
-from reslgan.sources import cmu_catalog
+"""Snakemake script of rule download: unpack, then call reslgan.data.sources.cmu_catalog."""
+from reslgan.common.logs import log_to
+from reslgan.data.sources import cmu_catalog
 
 with log_to(snakemake.log[0]):  # noqa: F821
     cmu_catalog(

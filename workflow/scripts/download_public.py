@@ -1,6 +1,6 @@
-"""Snakemake script of rule download_public: unpack, then call reslgan.sources.public_catalog."""
-from reslgan.logs import log_to
-from reslgan.sources import public_catalog
+"""Snakemake script of rule download_public: unpack, then call reslgan.data.sources.public_catalog."""
+from reslgan.common.logs import log_to
+from reslgan.data.sources import public_catalog
 
 with log_to(snakemake.log[0]):  # noqa: F821
     public_catalog(

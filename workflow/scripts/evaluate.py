@@ -1,8 +1,8 @@
 """Snakemake script of rule evaluate: unpack, then call reslgan.evaluate.run.evaluate."""
 from pathlib import Path
 
+from reslgan.common.logs import log_to
 from reslgan.evaluate.run import evaluate
-from reslgan.logs import log_to
 
 shards = Path(snakemake.input.shards)  # noqa: F821
 with log_to(snakemake.log[0]):  # noqa: F821

@@ -1,8 +1,8 @@
 """Snakemake script of rule fewshot_summary: unpack, then call reslgan.evaluate.fewshot.write_summary."""
 from pathlib import Path
 
+from reslgan.common.logs import log_to
 from reslgan.evaluate.fewshot import write_summary
-from reslgan.logs import log_to
 
 with log_to(snakemake.log[0]):  # noqa: F821
     write_summary(

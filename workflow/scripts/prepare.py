@@ -1,6 +1,6 @@
-"""Snakemake script of rule prepare: unpack, then call reslgan.dataset.prepare_batch."""
-from reslgan.dataset import prepare_batch
-from reslgan.logs import log_to
+"""Snakemake script of rule prepare: unpack, then call reslgan.data.dataset.prepare_batch."""
+from reslgan.common.logs import log_to
+from reslgan.data.dataset import prepare_batch
 
 with log_to(snakemake.log[0]):  # noqa: F821
     prepare_batch(

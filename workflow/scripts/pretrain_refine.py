@@ -1,7 +1,7 @@
 """Snakemake script of rule pretrain_refine: unpack, then call reslgan.train.refine.pretrain_refine."""
 from pathlib import Path
 
-from reslgan.logs import log_to
+from reslgan.common.logs import log_to
 from reslgan.train.refine import pretrain_refine
 
 shards = Path(snakemake.input.shards)  # noqa: F821

@@ -1,7 +1,7 @@
 """Snakemake script of rule release_model: unpack, then call reslgan.release.make_release."""
 from pathlib import Path
 
-from reslgan.logs import log_to
+from reslgan.common.logs import log_to
 from reslgan.release import make_release
 
 with log_to(snakemake.log[0]):  # noqa: F821

@@ -1,6 +1,6 @@
-"""Snakemake script of rule shards: unpack, then call reslgan.dataset.build_shards."""
-from reslgan.dataset import build_shards
-from reslgan.logs import log_to
+"""Snakemake script of rule shards: unpack, then call reslgan.data.dataset.build_shards."""
+from reslgan.common.logs import log_to
+from reslgan.data.dataset import build_shards
 
 with log_to(snakemake.log[0]):  # noqa: F821
     build_shards(

@@ -3,9 +3,9 @@
 The ``__main__`` guard matters here: the worker processes (spawned) import this file again, and must not
 start the job a second time.
 """
+from reslgan.common.logs import log_to
 from reslgan.inference.batch import stylize_library
 from reslgan.inference.options import StylizeOptions
-from reslgan.logs import log_to
 
 if __name__ == "__main__":
     cfg = snakemake.params.cfg  # noqa: F821

@@ -1,6 +1,6 @@
-"""Snakemake script of rule synthesize: unpack, then call reslgan.sources.synthetic_catalog."""
-from reslgan.logs import log_to
-from reslgan.sources import synthetic_catalog
+"""Snakemake script of rule synthesize: unpack, then call reslgan.data.sources.synthetic_catalog."""
+from reslgan.common.logs import log_to
+from reslgan.data.sources import synthetic_catalog
 
 with log_to(snakemake.log[0]):  # noqa: F821
     synthetic_catalog(

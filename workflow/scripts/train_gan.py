@@ -1,8 +1,8 @@
 """Snakemake script of rule train_gan: unpack, then call reslgan.evaluate.snapshots.train_selected."""
 from pathlib import Path
 
+from reslgan.common.logs import log_to
 from reslgan.evaluate.snapshots import train_selected
-from reslgan.logs import log_to
 
 shards = Path(snakemake.input.shards)  # noqa: F821
 with log_to(snakemake.log[0]):  # noqa: F821

@@ -1,8 +1,8 @@
 """Snakemake script of rule judges: unpack, then call reslgan.evaluate.judges.train_judge_files."""
 from pathlib import Path
 
+from reslgan.common.logs import log_to
 from reslgan.evaluate.judges import train_judge_files
-from reslgan.logs import log_to
 
 shards = Path(snakemake.input.shards)  # noqa: F821
 with log_to(snakemake.log[0]):  # noqa: F821
