@@ -123,3 +123,20 @@ def test_stylize_cli_bad_input_is_one_line(tmp_path: Path, shared_mocap: Path, t
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert proc.stderr.startswith("error: ") and expect in proc.stderr
     assert not (tmp_path / "o.bvh").exists()
+
+
+@pytest.mark.shared
+def test_a_full_disk_names_the_file_and_leaves_nothing(tmp_path: Path, shared_mocap: Path, monkeypatch,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    import errno
+
+    from reslgan.cli import main
+
+    def full(rows: np.ndarray) -> str:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(bvh, "_format_rows", full)
+    out = tmp_path / "old.bvh"
+    assert main(["stylize", "--style", "old", str(shared_mocap / TWELVE_01), "-o", str(out)]) == 2
+    assert capsys.readouterr().err == f"error: {out}: No space left on device\n"
+    assert list(tmp_path.iterdir()) == []  # neither the file nor a temporary
