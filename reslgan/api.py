@@ -35,6 +35,7 @@ def stylize(
     model: TrainedModel | str | os.PathLike | None = None, skeleton: str | os.PathLike = "auto", rig: str = "own",
     fps: float | None = None, fps_in: float | None = None, fix_feet: bool = True, strength: float = 1.0,
     pace: str | float = "keep", posture: str = "drop", preview: str | os.PathLike | None = None,
+    posture_strength: float | None = None, dynamics_strength: float | None = None, parts: str | None = None,
 ) -> StylizeReport:  # fmt: skip
     """Stylise the BVH file ``input_path`` into ``style`` and write ``output_path`` (atomically), exactly as
     ``reslgan stylize --style STYLE IN -o OUT`` does, with the same options and defaults (see its ``--help``):
@@ -47,7 +48,8 @@ def stylize(
     from reslgan.inference.stylize import stylize_file
 
     options = StylizeOptions(fix_feet=fix_feet, strength=strength, pace=pace, posture=posture, rig=rig,
-                             skeleton=skeleton, fps=fps, fps_in=fps_in)  # fmt: skip
+                             skeleton=skeleton, fps=fps, fps_in=fps_in, posture_strength=posture_strength,
+                             dynamics_strength=dynamics_strength, parts=parts)  # fmt: skip
     loaded = model if isinstance(model, TrainedModel) else None
     return stylize_file(None if loaded is not None else model, style, input_path, output_path, options,
                         preview=preview, model=loaded)  # fmt: skip
@@ -57,6 +59,7 @@ def stylize_motion(
     motion: Motion, style: str, *, model: TrainedModel | str | os.PathLike | None = None,
     skeleton: str | os.PathLike = "auto", rig: str = "own", fps: float | None = None, fps_in: float | None = None,
     fix_feet: bool = True, strength: float = 1.0, pace: str | float = "keep", posture: str = "drop",
+    posture_strength: float | None = None, dynamics_strength: float | None = None, parts: str | None = None,
 ) -> Motion:  # fmt: skip
     """``stylize`` for a clip in memory: the stylised ``Motion`` (on ``motion``'s own skeleton by default), the
     same motion ``stylize`` writes for that clip's file."""
@@ -64,5 +67,6 @@ def stylize_motion(
     from reslgan.inference.stylize import stylize_motion as run
 
     options = StylizeOptions(fix_feet=fix_feet, strength=strength, pace=pace, posture=posture, rig=rig,
-                             skeleton=skeleton, fps=fps, fps_in=fps_in)  # fmt: skip
+                             skeleton=skeleton, fps=fps, fps_in=fps_in, posture_strength=posture_strength,
+                             dynamics_strength=dynamics_strength, parts=parts)  # fmt: skip
     return run(_model(model), motion, style, options)[0]

@@ -139,12 +139,15 @@ def _cmd_stylize(args: argparse.Namespace) -> int:
                   f"{str(record.get('commit', '?'))[:12]}; licence: {record.get('licence', 'unknown')})",
                   file=sys.stderr)  # fmt: skip
         return 0
-    if not args.inputs or not args.output or not args.style:
-        raise ValueError("stylize needs --style STYLE, input BVH file(s) or folder(s) and -o OUT (or --list-styles)")
-    styles = list(dict.fromkeys(args.style))
+    if not args.inputs or not args.output or not (args.style or args.mix):
+        raise ValueError("stylize needs --style STYLE (or --mix), input BVH file(s) or folder(s) and -o OUT (or "
+                         "--list-styles)")  # fmt: skip
+    styles = list(dict.fromkeys((args.style or []) + (args.mix or [])))
     out = Path(args.output)
     options = StylizeOptions(fix_feet=args.fix_feet, strength=args.strength, pace=args.pace, posture=args.posture,
-                             rig=args.rig, skeleton=args.skeleton, fps=args.fps)  # fmt: skip
+                             rig=args.rig, skeleton=args.skeleton, fps=args.fps,
+                             posture_strength=args.posture_strength, dynamics_strength=args.dynamics_strength,
+                             parts=args.parts)  # fmt: skip
     single = len(args.inputs) == 1 and len(styles) == 1 and Path(args.inputs[0]).is_file() and (
         out.suffix.lower() == ".bvh" and not out.is_dir())  # fmt: skip
     if single:
@@ -319,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(CC BY-NC 4.0: its outputs are for non-commercial use only; reslgan stylize --list-styles "
                         "and the README say more)")
     p.add_argument("--style", action="append", help="target style (repeat for several; see --list-styles)")
+    p.add_argument("--mix", action="append", metavar="STYLE:W,...",
+                   help="a blend of styles through the model's own style code, e.g. old:0.5,tired:0.5 (weights "
+                        "scaled to sum to 1; old:1 is --style old); repeat for several, with or without --style")
     p.add_argument("-o", "--output", help="output BVH (one input, one style) or output folder")
     _skeleton_option(p)
     p.add_argument("--rig", choices=RIGS, default="own",
@@ -339,6 +345,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strength", type=float, default=1.0, metavar="S",
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")
+    p.add_argument("--posture-strength", type=float, default=None, metavar="P",
+                   help="how much of the style's posture (the change's mean over the clip: a stoop, a lean) to "
+                        "apply, 0 to 2 (default: --strength)")
+    p.add_argument("--dynamics-strength", type=float, default=None, metavar="D",
+                   help="how much of the rest of the change (how it moves: a sway, a swing) to apply, 0 to 2 "
+                        "(default: --strength)")
+    p.add_argument("--parts", default=None, metavar="REGIONS",
+                   help="the style on some body regions only: regions (upper, lower, spine, arms, legs; e.g. "
+                        "upper, or arms,spine) or weights (e.g. legs=0,arms=1: the rest 1); a region left out "
+                        "keeps the input's motion exactly (legs: the hips too)")
     p.add_argument("--fix-feet", action=argparse.BooleanOptionalAction, default=True,
                    help="lock the feet during the input's contacts, on its floor (default on; --no-fix-feet: off)")
     p.add_argument("--jobs", "-j", type=int, default=min(2, os.cpu_count() or 1),

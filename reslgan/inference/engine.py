@@ -100,6 +100,39 @@ class TrainedModel:
             raise ValueError(f"unknown style {style!r}; this model knows: {', '.join(self.styles)}")
         return self.styles.index(style)
 
+    def style_weights(self, style: str) -> np.ndarray:
+        """Weights (S,) over the model's styles of a style name, or of a mix ``"old:0.5,tired:0.5"`` (weights
+        >= 0, scaled to sum to 1; ``"old:1"`` is ``"old"``). ValueError naming what is wrong."""
+        out = np.zeros(len(self.styles), np.float32)
+        if style in self.styles:
+            out[self.styles.index(style)] = 1.0
+            return out
+        if ":" not in style:
+            self.style_id(style)  # the unknown-style error, listing the styles
+        for part in style.split(","):
+            name, _, weight = part.partition(":")
+            try:
+                w = float(weight)
+            except ValueError:
+                raise ValueError(f"mix {style!r}: {part!r} is not STYLE:WEIGHT (e.g. old:0.5,tired:0.5)") from None
+            if not (w >= 0.0 and np.isfinite(w)):
+                raise ValueError(f"mix {style!r}: weights must be >= 0, got {w:g} for {name!r}")
+            out[self.style_id(name.strip())] += w
+        if out.sum() <= 0:
+            raise ValueError(f"mix {style!r}: the weights sum to 0")
+        return out / out.sum()
+
+    def style_codes(self, styles: list[str]) -> np.ndarray:
+        """What G takes for ``styles``: ids (N,), or weights (N, S) when one of them is a mix."""
+        if all(s in self.styles for s in styles):
+            return np.array([self.styles.index(s) for s in styles], dtype=np.int64)
+        return np.stack([self.style_weights(s) for s in styles])
+
+    def pace_of(self, style: str) -> float:
+        """The walking pace of a style or a mix (the weighted paces) relative to neutral."""
+        return float(sum(w * self.paces.get(name, 1.0) for name, w in zip(self.styles, self.style_weights(style),
+                                                                          strict=True)))  # fmt: skip
+
     def normalise(self, features: np.ndarray) -> np.ndarray:
         return (np.asarray(features, dtype=np.float32) - self.mean) / self.std
 
@@ -116,7 +149,7 @@ class TrainedModel:
         for f in raw:
             if f.ndim != 2 or f.shape[1] != self.mean.shape[0] or f.shape[0] < 2:
                 raise ValueError(f"features must be (T>=2, {self.mean.shape[0]}), got {f.shape}")
-        ids = np.array([self.style_id(s) for s in styles], dtype=np.int64)
+        ids = self.style_codes(styles)
         x = [self.normalise(f) for f in raw]
         m = self._generate(x, ids)
         need = output.refined_inputs(self.refine_mode)

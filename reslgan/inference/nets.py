@@ -91,23 +91,34 @@ class Generator:
         if keep_root and self.n_out < 66:
             self.mask[list(HIPS_HORIZONTAL)] = 0.0
 
+    def _rows(self, style: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The style embedding and posture-prior rows of ``style``: ids (B,), or weights (B, S) over the styles
+        (a mix of styles through the model's own style code: the weighted rows)."""
+        style = np.asarray(style)
+        if style.ndim == 2:
+            w = style.astype(np.float32)
+            return w @ self.embedding, w @ self.prior
+        return self.embedding[style], self.prior[style]
+
     def zero_state(self, batch: int) -> State:
         return [lstm.zero_state(batch) for lstm in self.lstms]
 
     def __call__(self, x: np.ndarray, style: np.ndarray, state: State | None = None) -> tuple[np.ndarray, State]:
-        """``x`` (B, T, 66) normalised float32, ``style`` (B,) ids -> (B, T, 66) and the LSTM states after it.
+        """``x`` (B, T, 66) normalised float32, ``style`` (B,) ids or (B, S) weights -> (B, T, 66) and the LSTM
+        states after it.
         The whole clip, or the next frames of a stream given its ``state``: every layer is causal."""
         x = np.asarray(x, dtype=np.float32)
         state = state or [None] * len(self.lstms)
         new: State = []
         h = _leaky(self.enc[1](_leaky(self.enc[0](x))))
+        embedding, prior = self._rows(style)
         for k, lstm in enumerate(self.lstms):
             if k == 2:  # the transfer stack's input carries the style
-                h = h + self.embedding[style][:, None, :]
+                h = h + embedding[:, None, :]
             y, s = lstm(h, state[k])
             new.append(s)
             h = h + y if 2 <= k < 2 + self.n_transfer else y
-        delta = self.dec[1](_leaky(self.dec[0](h))) + self.prior[style][:, None, :]
+        delta = self.dec[1](_leaky(self.dec[0](h))) + prior[:, None, :]
         out = x.copy()
         out[..., : self.n_out] += delta if self.n_out == x.shape[-1] else delta * self.mask
         return out, new

@@ -117,7 +117,7 @@ class CrowdStreamer:
                  refine_hop: int | None = None, strength: float = 1.0):  # fmt: skip
         self.model = model
         self.strength = output.check_strength(strength)
-        self.ids = np.array([model.style_id(s) for s in styles], dtype=np.int64)
+        self.ids = model.style_codes(styles)
         self.n_chars = len(self.ids)
         self.fps = float(model.fps)
         self.mode = model.refine_mode

@@ -142,9 +142,13 @@ def list_styles(model_path: str | os.PathLike | None = None) -> list[str]:
 
 
 def check_style(model: TrainedModel, style: str) -> None:
-    """ValueError listing the model's styles when it does not know ``style``."""
-    if style not in model.styles:
+    """ValueError listing the model's styles when it does not know ``style`` (a name, or a mix of them such as
+    ``"old:0.5,tired:0.5"``: ``TrainedModel.style_weights``)."""
+    if style in model.styles:
+        return
+    if ":" not in style:
         raise ValueError(f"unknown style {style!r}; this model knows: {', '.join(model.styles)}")
+    model.style_weights(style)
 
 
 def stylize_features(model: TrainedModel, features: np.ndarray, style: str, *, strength: float = 1.0) -> np.ndarray:
@@ -223,22 +227,45 @@ def stylize_clips(
         check_style(model, style)
     strength, fix_feet = options.strength, options.fix_feet
     inputs = [_check_clip(p, fps, model.fps) for p in clips]
-    factors = [pace_factor(options.pace, s, model.paces) for s in styles]
+    factors = [pace_factor(options.pace, s, model.paces if s in model.styles else {s: model.pace_of(s)})
+               for s in styles]  # fmt: skip
     feats = [features.encode(p, fps) for p in inputs]
     offsets = [performer_posture(f, model.reference, options.posture) for f in feats]
-    outs = model.stylize_many([_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)], list(styles),
-                              strength)  # fmt: skip
-    if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike
-        outs = [_shift_pose(out, o, 1.0 - strength) for out, o in zip(outs, offsets, strict=True)]
+    shifted = [_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)]
+    if options.shaped:  # posture, dynamics and body parts each get their share of the change
+        weights = options.joint_weights()
+        outs = [_shaped(f, out, options.posture_share, options.dynamics_share, weights)
+                for f, out in zip(shifted, model.stylize_many(shifted, list(styles), 1.0), strict=True)]  # fmt: skip
+        kept = options.posture_share * weights  # how much of the dropped posture stays dropped, per channel
+    else:
+        outs = model.stylize_many(shifted, list(styles), strength)
+        kept = np.full(features.N_POSE, strength)
+    if not np.all(kept == 1.0):  # the network's change was scaled from the shifted input: scale the shift alike
+        outs = [_shift_pose(out, None if o is None else (1.0 - kept) * o, 1.0)
+                for out, o in zip(outs, offsets, strict=True)]  # fmt: skip
     raws = [features.decode(out, fps, features.root_start(p, fps)) for p, out in zip(inputs, outs, strict=True)]
     # G runs at the performer's own pace; its output and the input are played at the style's pace after it
     clips = [warp(p, factor) for p, factor in zip(inputs, factors, strict=True)]
     raws = [warp(r, factor) for r, factor in zip(raws, factors, strict=True)]
-    done = [finish_clip(p, r, fps, fix_feet=fix_feet, dropped=None if o is None else strength * o)
+    done = [finish_clip(p, r, fps, fix_feet=fix_feet, dropped=None if o is None else kept * o)
             for p, r, o in zip(clips, raws, offsets, strict=True)]  # fmt: skip
     for clip, o, factor in zip(done, offsets, factors, strict=True):
         clip.dropped_posture, clip.pace_factor = o, factor
     return done
+
+
+def _shaped(start: np.ndarray, out: np.ndarray, posture: float, dynamics: float, weights: np.ndarray) -> np.ndarray:
+    """``start`` (T, 66) plus the change ``out - start`` with its pose part split: the clip mean (posture) times
+    ``posture``, the rest (dynamics) times ``dynamics``, each pose channel times ``weights`` (63,); the root
+    channels' change times ``dynamics``. Why the clip mean: a style's posture is the change that lasts the
+    whole clip (a stoop), its dynamics how the change moves (a sway, a swing)."""
+    change = np.asarray(out, np.float64) - start
+    pose = change[:, : weights.shape[0]]
+    mean = pose.mean(axis=0, keepdims=True)
+    shaped = np.array(change)
+    shaped[:, : weights.shape[0]] = (posture * mean + dynamics * (pose - mean)) * weights
+    shaped[:, weights.shape[0] :] *= dynamics
+    return start + shaped
 
 
 def _shift_pose(features: np.ndarray, offset: np.ndarray | None, scale: float) -> np.ndarray:
