@@ -723,9 +723,15 @@ def test_streaming_matches_offline(shared_mocap: Path, tmp_path: Path) -> None:
     stream = Streamer(model, "tired", refine_window=16, refine_hop=8)
     out = [f for frame in looped for f in stream.push(frame)] + stream.flush()
     assert stream.frames_held <= 256 < len(looped)
-    last = len(looped) - 16  # offline adds one window flush with the end (the clip does not end on a hop)
-    gap = np.stack([f.positions for f in out[:last]]) - offline.final[:last]
-    assert np.abs(gap).max() < 1e-4
+    gap = np.stack([f.positions for f in out]) - offline.final  # to the end: the clip does not end on a hop, and
+    assert np.abs(gap).max() < 1e-4  # the stream's flush runs offline's last window (windows.window_starts)
+    # A stream shorter than one R window: R on the whole clip, as offline.
+    short = positions[:40]
+    model.refine_window = 64  # offline's window for this check: longer than the clip
+    offline = stylize.stylize_clip(model, short, FPS, "tired", options=StylizeOptions(fix_feet=False, posture="keep"))
+    stream = Streamer(model, "tired", refine_window=64, refine_hop=32)
+    out = [f for frame in short for f in stream.push(frame)] + stream.flush()
+    assert np.abs(np.stack([f.positions for f in out]) - offline.final).max() < 1e-4
 
 
 def _bandai2(kind: str, number: int) -> str:

@@ -18,8 +18,8 @@ def atomic_output(path: str | os.PathLike, *, fsync: bool = False) -> Iterator[P
     """Yield a temporary path beside ``path``; on success rename it to ``path``, on error delete it.
 
     The temporary name keeps the suffix (writers such as matplotlib's pick the format from it).
-    ``fsync`` flushes the file to disk before the rename, for files that must survive a crash. An OSError that
-    names no file or the temporary one (a full disk) is raised again naming ``path``.
+    ``fsync`` flushes the file to disk before the rename, for files that must survive a crash. A system OSError
+    that names no file or the temporary one (a full disk) is raised again naming ``path``; other errors pass.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -34,7 +34,7 @@ def atomic_output(path: str | os.PathLike, *, fsync: bool = False) -> Iterator[P
                 os.close(fd)
         os.replace(tmp, path)
     except OSError as exc:
-        if exc.filename in (None, str(tmp)):  # a full disk, a write error: name the file the user asked for
+        if exc.errno is not None and exc.filename in (None, str(tmp)):  # the system's (a full disk): name the file
             raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
         raise
     finally:

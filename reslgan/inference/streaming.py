@@ -9,9 +9,10 @@ networks run as one batch per tick and a crowd costs little more than one charac
    (``features.facing_taps``), then ``features.pose_features`` / ``root_velocity`` (velocities look one frame
    ahead), so feature t is known once frame t + facing_radius + 1 has arrived;
 2. G: its LSTMs are causal, so their states carry over from frame to frame (``inference.nets.Generator``);
-3. R: on windows of ``refine_window`` frames every ``refine_hop`` frames, blended with the same taper as
-   offline (``TrainedModel.refine_windowed`` with that window), so frame t is refined once the last window
-   covering it is complete (at most ``refine_window - 1`` frames later);
+3. R: on the windows offline runs (``windows.window_starts`` of ``refine_window`` frames every ``refine_hop``,
+   the one schedule; the last one flush with the end when the stream ends), blended with the same taper
+   (``TrainedModel.refine_windowed``), the change formed by ``output.change``; frame t is refined once the last
+   window covering it is complete (at most ``refine_window - 1`` frames later);
 4. the output stage (``inference.output``): the change low-passed with ``lowpass_taps`` (``lp_radius`` frames
    either side), ``apply_change`` (strength) and ``denormalise`` (keep root);
 5. ``features.place`` / ``root_step`` from the input's start (decode), then one IK of the frames that became
@@ -35,6 +36,7 @@ import numpy as np
 
 from reslgan.data import features as feat
 from reslgan.data.filters import blend_weights
+from reslgan.data.windows import window_starts
 from reslgan.inference import output
 from reslgan.inference.engine import TrainedModel
 from reslgan.mocap.kinematics import forward_kinematics, inverse_kinematics
@@ -211,15 +213,14 @@ class CrowdStreamer:
         if self.mode == "none":
             self._refined = n
             return
-        while self._next_window + self.window <= n:
+        while self._next_window + self.window <= n:  # window_starts' regular windows, as their frames arrive
             self._window(self._next_window, self._next_window + self.window, True)
             self._refined = self._next_window + self.hop
             self._next_window += self.hop
-        if final:  # offline's last window, flush with the end (or the whole clip when it is short)
-            if n <= self.window:
-                self._window(0, n, False)
-            elif (n - self.window) % self.hop:
-                self._window(n - self.window, n, True)
+        if final:  # the rest of offline's windows (window_starts): the one flush with the end, or the whole clip
+            starts = window_starts(n, self.window, self.hop, whole_if_short=True)
+            for a in starts[(starts >= self._next_window) | (starts % self.hop != 0)].tolist():
+                self._window(a, min(a + self.window, n), len(starts) > 1)
             self._refined = n
 
     def _changes(self, idx: np.ndarray | slice) -> np.ndarray:
