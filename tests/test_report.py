@@ -33,7 +33,8 @@ def _rows(**reslgan) -> dict:
 def test_goals_table_is_the_issue_list() -> None:
     assert [g.key for g in GOALS] == ["style", "style_pose", "action", "fmd", "path", "skating", "jitter", "bones",
                                      "contacts", "action_walk", "action_turn_left", "action_turn_right", "action_run",
-                                     "lean", "lean_off", "heading"]  # fmt: skip
+                                     "lean", "lean_off", "heading", "posture_low", "posture_high",
+                                     "posture_direction"]  # fmt: skip
     by = {g.key: g for g in GOALS}
     assert by["style"].threshold == 0.90 and by["style"].comparison == ">=" and by["style"].unit == "%"
     assert by["skating"].reference == {"columns": ["skating_real", "skating_input"], "combine": "max"}
@@ -44,6 +45,9 @@ def test_goals_table_is_the_issue_list() -> None:
     assert all(by[f"action_{a}"].threshold == 0.90 for a in ("walk", "turn_left", "turn_right", "run"))
     assert (by["lean"].column, by["lean"].threshold, by["lean"].comparison) == ("lean_kept", 0.6, ">=")
     assert (by["lean_off"].threshold, by["heading"].threshold, by["heading"].comparison) == (1.0, 8.0, "<=")
+    assert [(by[k].column, by[k].threshold, by[k].comparison) for k in ("posture_low", "posture_high",
+            "posture_direction")] == [("posture_share_min", 0.8, ">="), ("posture_share_max", 1.25, "<="),
+                                      ("posture_cos_min", 0.8, ">=")]  # fmt: skip
 
 
 def test_goals_judge_thresholds_and_references() -> None:

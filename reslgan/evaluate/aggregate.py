@@ -139,16 +139,28 @@ def headline_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> li
         for r in summary_rows:
             if r["method"] == method and r["style"] == "all":
                 ref = real.get(r["group"], {})
+                styles = [s for s in summary_rows if s["method"] == method and s["group"] == r["group"]
+                          and s["style"] != "all"]  # fmt: skip
+                share = finite([s.get("posture_share", math.nan) for s in styles])
+                cos = finite([s.get("posture_cos", math.nan) for s in styles])
                 out.append({"method": method, "group": r["group"], "n": r["n"], **{k: r[k] for k in HEADLINE},
                             "skating_real": ref.get("skating_ratio", math.nan),
-                            "jitter_real": ref.get("jitter", math.nan)})  # fmt: skip
+                            "jitter_real": ref.get("jitter", math.nan),
+                            "posture_share_min": float(share.min()) if share.size else math.nan,
+                            "posture_share_max": float(share.max()) if share.size else math.nan,
+                            "posture_cos_min": float(cos.min()) if cos.size else math.nan})  # fmt: skip
     return out
 
 
-HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:9], "jitter_real", *HEADLINE[9:])
+#: Over the target styles, the smallest and largest share of the real style's posture change an output carries
+#: and the worst direction (per style: ``measure.posture_figures``, averaged over the style's outputs).
+POSTURE_COLUMNS = ("posture_share_min", "posture_share_max", "posture_cos_min")
+HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:9], "jitter_real", *HEADLINE[9:],
+                    *POSTURE_COLUMNS)  # fmt: skip
 
 
-PER_STYLE_COLUMNS = ("group", "style", "method", "n", "SRA", "SRA_pose", "FMD", "FMD_vs_identity")
+PER_STYLE_COLUMNS = ("group", "style", "method", "n", "SRA", "SRA_pose", "FMD", "FMD_vs_identity", "posture_share",
+                     "posture_cos", "posture_top_m", "posture_top_real_m")  # fmt: skip
 
 
 def per_style_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> list[dict]:
@@ -169,7 +181,8 @@ def per_style_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> l
                     continue
                 ratio = r["FMD"] / ident if ident and np.isfinite(ident) else math.nan
                 out.append({"group": group, "style": style, "method": method, "n": r["n"], "SRA": r["SRA"],
-                            "SRA_pose": r["SRA_pose"], "FMD": r["FMD"], "FMD_vs_identity": ratio})  # fmt: skip
+                            "SRA_pose": r["SRA_pose"], "FMD": r["FMD"], "FMD_vs_identity": ratio,
+                            **{c: r.get(c, math.nan) for c in PER_STYLE_COLUMNS[8:]}})  # fmt: skip
     return out
 
 

@@ -128,3 +128,24 @@ goals:
     threshold: 8.0
     goal: "≤ 8°"
     unit: "°"
+  - key: posture_low
+    label: posture change, least style (× the real style's)
+    column: posture_share_min
+    comparison: ">="
+    threshold: 0.8
+    goal: "≥ 0.8 ×"
+    unit: "x"
+  - key: posture_high
+    label: posture change, most style (× the real style's)
+    column: posture_share_max
+    comparison: "<="
+    threshold: 1.25
+    goal: "≤ 1.25 ×"
+    unit: "x"
+  - key: posture_direction
+    label: posture direction, worst style (cosine)
+    column: posture_cos_min
+    comparison: ">="
+    threshold: 0.8
+    goal: "≥ 0.8"
+    unit: ""

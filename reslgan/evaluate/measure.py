@@ -36,8 +36,8 @@ ROW_COLUMNS = (
     "jitter_ratio", "skating_ratio", "skating_before_fix", "skating_input", "contacts_kept", "slide_speed_mps",
     "raw_bone_err_max", "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct",
     "pred_style_pose", "style_pose_correct", "pred_action", "action_correct", *ACTION_COUNT_COLUMNS,
-    "lean_in_deg", "lean_out_deg", "lean_off_deg", "heading_err_deg", "gram_dist", "spectral_dist", "ms", "fps",
-    "error",
+    "lean_in_deg", "lean_out_deg", "lean_off_deg", "heading_err_deg", "posture_share", "posture_cos",
+    "posture_top_m", "posture_top_real_m", "gram_dist", "spectral_dist", "ms", "fps", "error",
 )  # fmt: skip
 TEXT_COLUMNS = ("method", "style", "clip", "action", "group", "pred_style", "pred_style_pose", "pred_action", "error")
 
@@ -91,6 +91,24 @@ def style_references(
     return refs, notes
 
 
+def posture_figures(change: np.ndarray, real: np.ndarray) -> dict[str, float]:
+    """How much of a style's posture an output carries: its mean posture change from its input ``change`` (63,)
+    against the real style's mean change from neutral ``real`` (63,), both facing-frame local joint positions (m).
+    ``posture_share``: the change projected on the real one (1.0: all of it); ``posture_cos``: their direction;
+    ``posture_top_m`` / ``posture_top_real_m``: the move (m) of the joint the real style moves most, output and
+    real."""
+    real = np.asarray(real, np.float64)
+    change = np.asarray(change, np.float64)
+    norm = float(real @ real)
+    if norm <= 0:
+        return {}
+    top = int(np.argmax(np.linalg.norm(real.reshape(-1, 3), axis=1)))
+    return {"posture_share": float(change @ real) / norm,
+            "posture_cos": float(change @ real) / max(np.sqrt(norm * float(change @ change)), 1e-12),
+            "posture_top_m": float(np.linalg.norm(change.reshape(-1, 3)[top])),
+            "posture_top_real_m": float(np.linalg.norm(real.reshape(-1, 3)[top]))}  # fmt: skip
+
+
 def _subsample(n: int, k: int, rng: np.random.Generator) -> np.ndarray:
     return np.arange(n) if n <= k else np.sort(rng.choice(n, k, replace=False))
 
@@ -98,14 +116,17 @@ def _subsample(n: int, k: int, rng: np.random.Generator) -> np.ndarray:
 class Measurer:
     """Computes one metrics row per output and collects what FMD and the spectra figures need."""
 
-    def __init__(self, judges: Judges, refs: Mapping[str, StyleReference], fps: float, ecfg: Mapping) -> None:
+    def __init__(self, judges: Judges, refs: Mapping[str, StyleReference], fps: float, ecfg: Mapping,
+                 postures: Mapping[str, np.ndarray] | None = None) -> None:  # fmt: skip
         self.judges, self.refs, self.fps = judges, refs, fps
+        self.postures = dict(postures or {})  # style -> the real style's mean posture change (63,) m
         self.window_s = float(ecfg["traj_window_s"])
         self.skating = (float(ecfg["skating_height_m"]), float(ecfg["skating_speed_mps"]))
         self.spectrum_args = (float(ecfg["spectrum_max_hz"]), int(ecfg["spectrum_bins"]))
         self.embeddings: dict[tuple[str, str, str], list[np.ndarray]] = {}
         self.spectra: dict[tuple[str, str], list[np.ndarray]] = {}
         self._input_cache: dict[str, tuple[float, float]] = {}
+        self._input_pose: dict[str, np.ndarray] = {}
 
     def _skate(self, positions: np.ndarray) -> tuple[float, float]:
         return metrics.skating(positions, self.fps, *self.skating)
@@ -146,6 +167,11 @@ class Measurer:
             row[name] = judge.predict_clip(features)[0]
             row[name.replace("pred_", "") + "_correct"] = float(row[name] == correct)
         row.update(self._actions(clip, features))
+        if content and style in self.postures:
+            if clip.name not in self._input_pose:
+                self._input_pose[clip.name] = feat.encode(clip.positions, self.fps)[:, : feat.N_POSE].mean(axis=0)
+            change = features[:, : feat.N_POSE].mean(axis=0) - self._input_pose[clip.name]
+            row.update(posture_figures(change, self.postures[style]))
         if content and len(out.final) == clip.n_frames:
             row.update(turns.turn_figures(clip.positions, out.final, self.fps))
             if clip.action not in TURNABLE_ACTIONS:  # a run's few curving frames lean by noise: lean is a walk's

@@ -27,7 +27,7 @@ import yaml
 from reslgan.common.atomic import write_text
 from reslgan.evaluate import goals as goals_table
 from reslgan.evaluate.actions import ACTION_CLASSES
-from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, STRENGTH_COLUMNS
+from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, POSTURE_COLUMNS, STRENGTH_COLUMNS
 from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
 from reslgan.mocap.skeleton import CANONICAL
 
@@ -109,7 +109,10 @@ COLUMN_UNITS: dict[str, tuple[str, str]] = {
     "CRA_walk": ("CRA walk", "%"), "CRA_turn_left": ("CRA turn left", "%"), "CRA_turn_right": ("CRA turn right", "%"),
     "CRA_run": ("CRA run", "%"), "lean_kept": ("lean into curve kept", "x"), "lean_in_deg": ("lean, input", "°"),
     "lean_out_deg": ("lean, output", "°"), "lean_off_deg": ("lean off input's", "°"),
-    "heading_err_deg": ("heading off input's", "°"),
+    "heading_err_deg": ("heading off input's", "°"), "posture_share": ("posture / real", "x"),
+    "posture_cos": ("posture cos", ""), "posture_top_m": ("top joint", "cm"), "posture_top_real_m": ("real", "cm"),
+    "posture_share_min": ("posture / real, least", "x"), "posture_share_max": ("posture / real, most", "x"),
+    "posture_cos_min": ("posture cos, worst", ""),
 }  # fmt: skip
 
 
@@ -459,14 +462,17 @@ def render_report(
     other_figs = [image(p, c) for p, c in figures if not starts(p, (*_STYLE_FIGURES, *_CONTENT_FIGURES))]
     env = summary.env
     tables = [
-        table("Headline", summary.headline, HEADLINE_COLUMNS, folded=False,
+        table("Headline", summary.headline, [c for c in HEADLINE_COLUMNS if c not in POSTURE_COLUMNS], folded=False,
               note="Means over target styles and clips, walks and turns apart from runs; skating and jitter of the "
-                   "output beside its input's and real clips'."),
+                   "output beside its input's and real clips'. The posture change per style: the next table."),
         table("Per method and action group", [r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS),
         table("Per style, walks and turns", [r for r in summary.per_style if r["group"] == "walk+turn"],
-              STYLE_TABLE_COLUMNS, folded=False,
+              STYLE_TABLE_COLUMNS[1:], folded=False,
               note="Every style on its own: an overall SRA can hide one style that is barely transferred. "
-                   "FMD_vs_identity: the outputs' FMD to the style's real clips as a share of the input's."),
+                   "FMD_vs_identity: the outputs' FMD to the style's real clips as a share of the input's. Posture "
+                   "change: the output's mean pose change from its input projected on the real style's mean change "
+                   "from neutral (1 = all of it), its direction (cosine), and the move of the joint the real style "
+                   "moves most, output beside real."),
         table("Style strength", summary.strength, STRENGTH_COLUMNS,
               note="The default model at reslgan stylize --strength S: 0 is the input, 1 the model; style against "
                    "content (jitter, skating, CRA)."),

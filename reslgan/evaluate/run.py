@@ -155,12 +155,12 @@ class _Evaluation:
         self.notes += [f"style {s!r} has no train windows: the style classifier cannot recognise it (its SRA is 0)"
                        for s in [self.neutral, *self.styles] if s not in judges.style.classes]  # fmt: skip
         self.refine = load_refine(self.refine_path)
-        self.offsets = self._mean_offsets(windows["train"])
+        self.offsets = self._mean_offsets(windows["train"])  # also each style's real posture change
         self.reference = self._neutral_reference(windows["train"])
         refs, ref_notes = style_references([self.neutral, *self.styles], windows["train"], judges, self.refine,
                                            self.fps, ecfg, rng)  # fmt: skip
         self.notes += ref_notes
-        measure = Measurer(judges, refs, self.fps, ecfg)
+        measure = Measurer(judges, refs, self.fps, ecfg, postures=self.offsets)
 
         rows, timing, fig_outputs, gifs = self._measure_methods(inputs.clips, refs, measure)
         strength_rows = self._strength_curve(inputs.clips, measure, rows)
