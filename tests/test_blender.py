@@ -481,7 +481,8 @@ def _check_addon(addon_zip: Path, src: Path, tmp_path: Path, cli_options: list[s
     facts = _run_addon(addon_zip, src, ref, tmp_path, **options)
     assert facts["error"] is None and facts["result"] == ["FINISHED"]
     assert facts["panel"] and facts["panel_style"] == "old"
-    assert facts["new"] == f"{facts['original']}_{options['style']}" and facts["unchanged"] and facts["kept"]
+    suffix = options.get("mix") or options["style"]
+    assert facts["new"] == f"{facts['original']}_{suffix}" and facts["unchanged"] and facts["kept"]
     assert Path(facts["reslgan"]).is_relative_to(tmp_path / "scripts") and "lib" in Path(facts["yaml"]).parts
     got, want = np.array(facts["got"]), np.array(facts["want"])
     assert facts["names"] == list(bvh.read(src).skeleton.names) and got.shape == want.shape
@@ -506,6 +507,16 @@ def test_addon_on_a_mixamo_rig_with_options(addon_zip: Path, tmp_path: Path) -> 
     _check_addon(addon_zip, src, tmp_path, ["--style", "tired", "--pace", "style", "--posture", "keep",
                                             "--strength", "0.5", "--no-fix-feet"],
                  style="tired", pace="style", posture="keep", strength=0.5, fix_feet=False)  # fmt: skip
+
+
+@pytest.mark.shared
+def test_addon_steers_the_style_as_the_cli_does(addon_zip: Path, tmp_path: Path, shared_mocap: Path) -> None:
+    """The panel's posture/dynamics split, body parts and mix, against the CLI's same flags."""
+    _check_addon(addon_zip, shared_mocap / ADDON_RIGS[1], tmp_path,
+                 ["--mix", "old:0.5,tired:0.5", "--posture-strength", "1.5", "--dynamics-strength", "0.5",
+                  "--parts", "upper"],
+                 style="old", mix="old:0.5,tired:0.5", split=True, posture_strength=1.5, dynamics_strength=0.5,
+                 parts="upper")  # fmt: skip
 
 
 def test_addon_reports_a_rig_it_cannot_map(addon_zip: Path, tmp_path: Path) -> None:
