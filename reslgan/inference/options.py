@@ -55,13 +55,6 @@ def part_weights(parts: str) -> tuple[float, ...]:
     return tuple(weights[j] for j in CANONICAL_NAMES)
 
 
-def check_rig(rig: str) -> str:
-    """``rig`` itself, or ValueError naming the choices."""
-    if rig not in RIGS:
-        raise ValueError(f"unknown rig {rig!r}: use {' or '.join(RIGS)}")
-    return rig
-
-
 @dataclass(frozen=True)
 class StylizeOptions:
     """How to stylize (the CLI's flags of the same names; ``reslgan stylize --help`` says what each does).
@@ -96,7 +89,8 @@ class StylizeOptions:
             part_weights(self.parts)
         object.__setattr__(self, "pace", check_pace(self.pace))
         check_posture(self.posture)
-        check_rig(self.rig)
+        if self.rig not in RIGS:
+            raise ValueError(f"unknown rig {self.rig!r}: use {' or '.join(RIGS)}")
         for name in ("fps", "fps_in"):
             value = getattr(self, name)
             if value is not None and not float(value) > 0:
