@@ -126,7 +126,6 @@ class Measurer:
         self.embeddings: dict[tuple[str, str, str], list[np.ndarray]] = {}
         self.spectra: dict[tuple[str, str], list[np.ndarray]] = {}
         self._input_cache: dict[str, tuple[float, float]] = {}
-        self._input_pose: dict[str, np.ndarray] = {}
 
     def _skate(self, positions: np.ndarray) -> tuple[float, float]:
         return metrics.skating(positions, self.fps, *self.skating)
@@ -168,9 +167,8 @@ class Measurer:
             row[name.replace("pred_", "") + "_correct"] = float(row[name] == correct)
         row.update(self._actions(clip, features))
         if content and style in self.postures:
-            if clip.name not in self._input_pose:
-                self._input_pose[clip.name] = feat.encode(clip.positions, self.fps)[:, : feat.N_POSE].mean(axis=0)
-            change = features[:, : feat.N_POSE].mean(axis=0) - self._input_pose[clip.name]
+            before = np.asarray(clip.features, np.float64)[:, : feat.N_POSE].mean(axis=0)  # the data stage's encode
+            change = features[:, : feat.N_POSE].mean(axis=0) - before
             row.update(posture_figures(change, self.postures[style]))
         if content and len(out.final) == clip.n_frames:
             row.update(turns.turn_figures(clip.positions, out.final, self.fps))

@@ -121,11 +121,9 @@ class StylizedClip:
 
 
 def _fk(quats: np.ndarray, root: np.ndarray) -> np.ndarray:
-    from reslgan.mocap.kinematics import forward_kinematics
+    from reslgan.mocap.kinematics import canonical_fk
 
-    translations = np.broadcast_to(CANONICAL.offsets, (*quats.shape[:2], 3)).copy()
-    translations[:, 0] = root
-    return forward_kinematics(CANONICAL, quats, translations)[0]
+    return canonical_fk(quats, root)[0]
 
 
 def load_model(model_path: str | os.PathLike | None = None) -> TrainedModel:

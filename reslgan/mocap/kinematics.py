@@ -65,6 +65,14 @@ def forward_kinematics(
     return positions, global_q
 
 
+def canonical_fk(quats: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``forward_kinematics`` on ``CANONICAL`` of local rotations (T, 21, 4) and root positions (T, 3): its bones'
+    own rest offsets below the root. Returns positions (T, 21, 3) and global quaternions (T, 21, 4)."""
+    translations = np.broadcast_to(CANONICAL.offsets, (*np.shape(quats)[:2], 3)).copy()
+    translations[:, 0] = root
+    return forward_kinematics(CANONICAL, quats, translations)
+
+
 @functools.lru_cache(maxsize=64)
 def _levels(parents: tuple[int, ...]) -> list[tuple[np.ndarray, np.ndarray]]:
     """(joints, their parents) per tree depth below the roots, for FK level by level."""
@@ -266,9 +274,7 @@ def refit_chain(quats: np.ndarray, root: np.ndarray, positions: np.ndarray, join
     fraction of its cost, so every output is projected once.
     """
     quats = np.array(quats, dtype=np.float64)
-    translations = np.broadcast_to(CANONICAL.offsets, (*quats.shape[:2], 3)).copy()
-    translations[:, 0] = root
-    global_m = quat_to_matrix(forward_kinematics(CANONICAL, quats, translations)[1])
+    global_m = quat_to_matrix(canonical_fk(quats, root)[1])
     t = len(quats)
     for j in joints:
         (child,) = CANONICAL.children(j)

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reslgan.mocap.kinematics import forward_kinematics, interpolate, inverse_kinematics
+from reslgan.mocap.kinematics import canonical_fk, forward_kinematics, interpolate, inverse_kinematics
 from reslgan.mocap.motion import Motion
 from reslgan.mocap.retarget import END, Retargeted, RetargetError, SourceRig
 from reslgan.mocap.rotations import matrix_to_quat, quat_inverse, quat_multiply, quat_to_euler, quat_to_matrix
@@ -96,13 +96,6 @@ def rig_roles(motion: Motion, joint_map: dict[str, str]) -> RigRoles:
                     (skeleton.index(joint_map["LeftUpLeg"]), skeleton.index(joint_map["RightUpLeg"])))  # fmt: skip
 
 
-def _global_quats(quats: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    translations = np.broadcast_to(CANONICAL.offsets, (*quats.shape[:2], 3)).copy()
-    translations[:, 0] = root
-    positions, global_q = forward_kinematics(CANONICAL, quats, translations)
-    return positions, global_q
-
-
 def on_own_rig(
     target: Retargeted, quats: np.ndarray, root: np.ndarray, canonical_input: np.ndarray, fps: float, *,
     factor: float = 1.0, out_fps: float | None = None,
@@ -150,9 +143,9 @@ def _rig_of(target: Retargeted) -> SourceRig:
 def _changes(quats: np.ndarray, root: np.ndarray, canonical_input: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per frame, each canonical joint's world rotation change from the input (both through the one IK) (T, 21, 4),
     and the output's canonical positions (T, 21, 3)."""
-    out_positions, out_global = _global_quats(np.asarray(quats, np.float64), np.asarray(root, np.float64))
+    out_positions, out_global = canonical_fk(np.asarray(quats, np.float64), np.asarray(root, np.float64))
     in_quats, in_root = inverse_kinematics(np.asarray(canonical_input, np.float64))
-    in_global = _global_quats(in_quats, in_root)[1]
+    in_global = canonical_fk(in_quats, in_root)[1]
     return quat_multiply(out_global, quat_inverse(in_global)), out_positions
 
 
