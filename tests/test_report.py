@@ -18,6 +18,7 @@ import pytest
 from markupsafe import escape  # what the template escapes text with
 
 from reslgan.evaluate import goals as goals_table
+from reslgan.evaluate.controls import CONTROL_COLUMNS, CONTROLS
 from reslgan.evaluate.report import quantity, significant, table, verdict_lines, verdict_sentence
 
 GOALS = goals_table.load_goals()
@@ -115,8 +116,12 @@ def test_report_reads_in_order(evaluated: Path) -> None:
     styles = page[order[2] : order[3]]
     assert styles.count("data:image/png;base64,") >= 3 and "per target style" in styles
     assert (evaluated / "figures" / "style_bars.png").stat().st_size > 0
+    assert (evaluated / "figures" / "style_posture.png").stat().st_size > 0 and "the posture of each style" in styles
+    controls = (evaluated / "controls.csv").read_text().splitlines()
+    assert controls[0] == ",".join(CONTROL_COLUMNS) and [c.split(",")[0] for c in controls[1:]][:5] == list(CONTROLS)
     # tables: units, no raw float formatting, wide ones folded
     tables = page[order[3] : order[4]]
+    assert "Style controls: goals" in tables and "--posture-strength 0: posture kept" in tables
     assert "<details><summary>Per method and action group" in tables and "SRA (%)" in tables
     cells = re.findall(r"<td>([^<]*)</td>", tables)
     assert cells and not [c for c in cells if re.fullmatch(r"-?\d+\.\d{5,}", c)], "unrounded numbers"

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from reslgan.data import features
+from reslgan.evaluate import controls
 from reslgan.inference import stylize
-from reslgan.inference.options import REGIONS, StylizeOptions, part_weights
+from reslgan.inference.options import StylizeOptions, part_weights
 from reslgan.mocap.skeleton import CANONICAL_NAMES
 
 FPS = 60.0
@@ -28,49 +29,46 @@ def walk(shared_mocap: Path):
     return model, stylize.read_input(shared_mocap / WALK, FPS)[0].positions
 
 
-def _parts(model, positions, style: str, options: StylizeOptions) -> tuple[np.ndarray, np.ndarray]:
-    """(posture (63,), dynamics (T, 63)) of the exported output's change from the input."""
-    out = stylize.stylize_clip(model, positions, FPS, style, options).final
-    change = (features.encode(out, FPS) - features.encode(positions, FPS))[:, : features.N_POSE]
-    mean = change.mean(axis=0)
-    return mean, change - mean
+@pytest.fixture(scope="module")
+def control_table(walk) -> dict[str, dict]:
+    model, positions = walk
 
+    def produce(p: np.ndarray, style: str, options: StylizeOptions) -> np.ndarray:
+        return stylize.stylize_clip(model, p, FPS, style, options).final
 
-def _share(part: np.ndarray, full: np.ndarray) -> float:
-    return float(np.sum(part * full) / np.sum(full * full))
+    rows = controls.control_rows(produce, [positions], ["old"], lambda f: np.array([]), FPS)
+    for r in rows:
+        print(r)
+    return {r["control"]: r for r in rows}
 
 
 @pytest.mark.shared
-def test_posture_and_dynamics_strengths_scale_their_own_part(walk) -> None:
-    model, positions = walk
-    posture, dynamics = _parts(model, positions, "old", StylizeOptions())
-    p0 = _parts(model, positions, "old", StylizeOptions(posture_strength=0.0))
-    d0 = _parts(model, positions, "old", StylizeOptions(dynamics_strength=0.0))
-    half = _parts(model, positions, "old", StylizeOptions(strength=0.5))
-    print(f"posture 0: posture {_share(p0[0], posture):.3f}, dynamics {_share(p0[1], dynamics):.3f}; dynamics 0: "
-          f"posture {_share(d0[0], posture):.3f}, dynamics {_share(d0[1], dynamics):.3f}; strength 0.5: posture "
-          f"{_share(half[0], posture):.3f}")  # fmt: skip
-    assert _share(p0[0], posture) <= 0.1 and _share(p0[1], dynamics) >= 0.3
-    assert _share(d0[1], dynamics) <= 0.1 and 0.9 <= _share(d0[0], posture) <= 1.1
-    assert 0.35 <= _share(half[0], posture) <= 0.65
+def test_posture_and_dynamics_strengths_scale_their_own_part(control_table) -> None:
+    full, p0, d0, half = (control_table[c] for c in ("full", "posture 0", "dynamics 0", "strength 0.5"))
+    assert full["posture_kept"] == pytest.approx(1.0) and full["dynamics_kept"] == pytest.approx(1.0)
+    assert p0["posture_kept"] <= 0.1 and p0["dynamics_kept"] >= 0.3
+    assert d0["dynamics_kept"] <= 0.1 and 0.9 <= d0["posture_kept"] <= 1.1
+    assert 0.35 <= half["posture_kept"] <= 0.65
 
 
 @pytest.mark.shared
-def test_parts_upper_keeps_the_legs(walk) -> None:
-    model, positions = walk
-    full = stylize.stylize_clip(model, positions, FPS, "old", StylizeOptions()).final
-    upper = stylize.stylize_clip(model, positions, FPS, "old", StylizeOptions(parts="upper")).final
-    legs = [CANONICAL_NAMES.index(j) for j in REGIONS["legs"][1:]]
-    top = [CANONICAL_NAMES.index(j) for j in REGIONS["upper"]]
+def test_parts_upper_keeps_the_legs(control_table) -> None:
+    upper = control_table["parts upper"]
+    assert upper["legs_m"] <= 0.01 and upper["upper_kept"] >= 0.8
+    assert control_table["full"]["legs_m"] > 0.01  # the full style does move them
+    assert "mix" not in control_table  # one style: no mix to read
 
-    def local(p: np.ndarray, joints: list[int]) -> np.ndarray:  # relative to the hips
-        return p[:, joints] - p[:, :1]
 
-    moved = np.linalg.norm(local(upper, legs) - local(positions, legs), axis=-1).mean()
-    kept = _share(local(upper, top) - local(positions, top), local(full, top) - local(positions, top))
-    print(f"--parts upper: legs move {moved * 100:.2f} cm from the input's (relative to the hips), upper body "
-          f"{kept:.2f} of the full change")  # fmt: skip
-    assert moved <= 0.01 and kept >= 0.8
+def test_control_figures_of_a_known_change() -> None:
+    before = np.zeros((4, features.N_FEATURES))
+    after = before.copy()
+    after[:, : features.N_POSE] = 0.02  # a 2 cm posture on every channel
+    after[:, 3] += np.array([0.01, -0.01, 0.01, -0.01])  # LeftUpLeg's x swings 1 cm about it
+    posture, dynamics = controls.pose_change(before, after)
+    assert np.allclose(posture, 0.02) and np.allclose(dynamics[:, 3], [0.01, -0.01, 0.01, -0.01])
+    assert controls.kept(posture * 0.5, posture) == pytest.approx(0.5)
+    assert np.isnan(controls.kept(posture, np.zeros(63)))
+    assert controls.legs_move_m(before, after) == pytest.approx(0.01 / 8)  # hips moved with the legs but one swing
 
 
 @pytest.mark.shared

@@ -19,6 +19,7 @@ from scipy import stats
 
 from reslgan.common.atomic import atomic_output
 from reslgan.evaluate.actions import ACTION_CLASSES
+from reslgan.evaluate.controls import HEADLINE_CONTROL_COLUMNS
 from reslgan.evaluate.measure import ACTION_COUNT_COLUMNS, ROW_COLUMNS, TEXT_COLUMNS, action_column
 
 _NOT_MEANS = (*TEXT_COLUMNS, *ACTION_COUNT_COLUMNS, "frames", "style_correct", "style_pose_correct", "action_correct")
@@ -156,11 +157,12 @@ def headline_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> li
 #: and the worst direction (per style: ``measure.posture_figures``, averaged over the style's outputs).
 POSTURE_COLUMNS = ("posture_share_min", "posture_share_max", "posture_cos_min")
 HEADLINE_COLUMNS = ("method", "group", "n", *HEADLINE[:6], "skating_real", *HEADLINE[6:9], "jitter_real", *HEADLINE[9:],
-                    *POSTURE_COLUMNS)  # fmt: skip
+                    *POSTURE_COLUMNS, *HEADLINE_CONTROL_COLUMNS)  # fmt: skip
 
 
 PER_STYLE_COLUMNS = ("group", "style", "method", "n", "SRA", "SRA_pose", "FMD", "FMD_vs_identity", "posture_share",
-                     "posture_cos", "posture_top_m", "posture_top_real_m")  # fmt: skip
+                     "posture_cos", "posture_top_m", "posture_top_real_m", "dynamics_share",
+                     "dynamics_cos")  # fmt: skip
 
 
 def per_style_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> list[dict]:

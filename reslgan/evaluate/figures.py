@@ -303,3 +303,42 @@ def style_bars(
     fig.suptitle(title or f"{method}: per target style", fontsize=9)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def posture_poses(path: Path, base: np.ndarray, changes: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                  title: str = "") -> Path:  # fmt: skip
+    """Per style (a column), the mean pose from the side (top) and from the front (bottom): the inputs' mean pose
+    ``base`` (63,) (grey), plus the output's mean change (red) and plus the real style's mean change from neutral
+    (black, dashed); ``changes``: style -> (output change (63,), real change (63,)), facing-frame local positions
+    (m).
+
+    Why a picture: a share and a cosine say how much of the real stoop an output carries, a figure shows where
+    it is missing (a head not forward enough, knees not bent).
+    """
+    parents = CANONICAL.parents
+    styles = list(changes)
+    if not styles:
+        raise ValueError("posture_poses: no style to draw")
+    fig = Figure(figsize=(1.5 * len(styles) + 0.6, 5.4))
+    axes = fig.subplots(2, len(styles), squeeze=False)
+    base = np.asarray(base, np.float64).reshape(-1, 3)
+    for k, style in enumerate(styles):
+        out, real = (np.asarray(c, np.float64).reshape(-1, 3) for c in changes[style])
+        poses = (("input", base, "#9a9a9a", "-"), ("output", base + out, "#d62728", "-"),
+                 ("real style", base + real, "#000000", "--"))  # fmt: skip
+        for ax, axis, view in ((axes[0, k], 2, "side"), (axes[1, k], 0, "front")):
+            for label, pose, colour, ls in poses:
+                for j, parent in enumerate(parents):
+                    if parent >= 0:
+                        ax.plot([pose[parent, axis], pose[j, axis]], [pose[parent, 1], pose[j, 1]], color=colour,
+                                ls=ls, lw=1.1, label=label if j == 1 else None)  # fmt: skip
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xticks([])
+            ax.tick_params(axis="y", labelsize=6)
+            ax.set_title(f"{style}, {view}", fontsize=8)
+    axes[0, 0].set_ylabel("height (m), facing right", fontsize=7)
+    axes[1, 0].set_ylabel("height (m), facing you", fontsize=7)
+    axes[0, -1].legend(fontsize=6, loc="upper right")
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -44,11 +44,16 @@ class Verdict:
     met: bool | None
 
 
-def load_goals(path: Path | None = None) -> list[Goal]:
-    """The goals table (default: the packaged ``goals.yaml``); a malformed goal is an error naming it."""
+#: The packaged goals of the style controls (``reslgan.evaluate.controls``), shown beside their table.
+CONTROL_GOALS = "control_goals.yaml"
+
+
+def load_goals(path: Path | None = None, packaged: str = "goals.yaml") -> list[Goal]:
+    """The goals table ``path`` (default: the packaged table ``packaged``, ``goals.yaml`` or ``CONTROL_GOALS``); a
+    malformed goal is an error naming it."""
     if path is None:
-        text = resources.files("reslgan.evaluate").joinpath("goals.yaml").read_text(encoding="utf-8")
-        where = "reslgan/evaluate/goals.yaml"
+        text = resources.files("reslgan.evaluate").joinpath(packaged).read_text(encoding="utf-8")
+        where = f"reslgan/evaluate/{packaged}"
     else:
         text, where = Path(path).read_text(encoding="utf-8"), str(path)
     data = yaml.safe_load(text) or {}

@@ -37,7 +37,8 @@ ROW_COLUMNS = (
     "raw_bone_err_max", "raw_bone_err_mean", "export_bone_err_max", "export_dev_max_m", "pred_style", "style_correct",
     "pred_style_pose", "style_pose_correct", "pred_action", "action_correct", *ACTION_COUNT_COLUMNS,
     "lean_in_deg", "lean_out_deg", "lean_off_deg", "heading_err_deg", "posture_share", "posture_cos",
-    "posture_top_m", "posture_top_real_m", "gram_dist", "spectral_dist", "ms", "fps", "error",
+    "posture_top_m", "posture_top_real_m", "dynamics_share", "dynamics_cos",
+    "gram_dist", "spectral_dist", "ms", "fps", "error",
 )  # fmt: skip
 TEXT_COLUMNS = ("method", "style", "clip", "action", "group", "pred_style", "pred_style_pose", "pred_action", "error")
 
@@ -109,6 +110,21 @@ def posture_figures(change: np.ndarray, real: np.ndarray) -> dict[str, float]:
             "posture_top_real_m": float(np.linalg.norm(real.reshape(-1, 3)[top]))}  # fmt: skip
 
 
+def dynamics_figures(spread_change: np.ndarray, real: np.ndarray) -> dict[str, float]:
+    """How much of a style's dynamics an output carries: the change of each pose channel's spread over time (its
+    standard deviation, output minus input) ``spread_change`` (63,) against the real style's (the style's walks
+    minus the neutral ones, per window) ``real`` (63,), m. ``dynamics_share``: projected (1.0: all of it);
+    ``dynamics_cos``: their direction. Why the spread: the dynamics of a style is how much each joint moves about
+    its mean pose (a wider arm swing, a stiffer trunk), which a mean change cannot show."""
+    real = np.asarray(real, np.float64)
+    change = np.asarray(spread_change, np.float64)
+    norm = float(real @ real)
+    if norm <= 0:
+        return {}
+    return {"dynamics_share": float(change @ real) / norm,
+            "dynamics_cos": float(change @ real) / max(np.sqrt(norm * float(change @ change)), 1e-12)}  # fmt: skip
+
+
 def _subsample(n: int, k: int, rng: np.random.Generator) -> np.ndarray:
     return np.arange(n) if n <= k else np.sort(rng.choice(n, k, replace=False))
 
@@ -117,15 +133,19 @@ class Measurer:
     """Computes one metrics row per output and collects what FMD and the spectra figures need."""
 
     def __init__(self, judges: Judges, refs: Mapping[str, StyleReference], fps: float, ecfg: Mapping,
-                 postures: Mapping[str, np.ndarray] | None = None) -> None:  # fmt: skip
+                 postures: Mapping[str, np.ndarray] | None = None,
+                 spreads: Mapping[str, np.ndarray] | None = None) -> None:  # fmt: skip
         self.judges, self.refs, self.fps = judges, refs, fps
         self.postures = dict(postures or {})  # style -> the real style's mean posture change (63,) m
+        self.spreads = dict(spreads or {})  # style -> the real style's change of each channel's spread (63,) m
         self.window_s = float(ecfg["traj_window_s"])
         self.skating = (float(ecfg["skating_height_m"]), float(ecfg["skating_speed_mps"]))
         self.spectrum_args = (float(ecfg["spectrum_max_hz"]), int(ecfg["spectrum_bins"]))
         self.embeddings: dict[tuple[str, str, str], list[np.ndarray]] = {}
         self.spectra: dict[tuple[str, str], list[np.ndarray]] = {}
         self._input_cache: dict[str, tuple[float, float]] = {}
+        self.posture_changes: dict[tuple[str, str], list[np.ndarray]] = {}  # walks and turns' mean pose changes
+        self.input_poses: dict[str, np.ndarray] = {}  # their inputs' mean poses (63,), by clip
 
     def _skate(self, positions: np.ndarray) -> tuple[float, float]:
         return metrics.skating(positions, self.fps, *self.skating)
@@ -170,6 +190,12 @@ class Measurer:
             before = np.asarray(clip.features, np.float64)[:, : feat.N_POSE].mean(axis=0)  # the data stage's encode
             change = features[:, : feat.N_POSE].mean(axis=0) - before
             row.update(posture_figures(change, self.postures[style]))
+            if style in self.spreads:
+                spread = features[:, : feat.N_POSE].std(axis=0) - np.asarray(clip.features)[:, : feat.N_POSE].std(0)
+                row.update(dynamics_figures(spread, self.spreads[style]))
+            if group == "walk+turn":  # the report's mean-pose figure
+                self.posture_changes.setdefault((method, style), []).append(change)
+                self.input_poses[clip.name] = before
         if content and len(out.final) == clip.n_frames:
             row.update(turns.turn_figures(clip.positions, out.final, self.fps))
             if clip.action not in TURNABLE_ACTIONS:  # a run's few curving frames lean by noise: lean is a walk's

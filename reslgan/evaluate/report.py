@@ -29,6 +29,7 @@ from reslgan.evaluate import goals as goals_table
 from reslgan.evaluate.actions import ACTION_CLASSES
 from reslgan.evaluate.aggregate import HEADLINE_COLUMNS, PACE_COLUMNS, POSTURE_COLUMNS, STRENGTH_COLUMNS
 from reslgan.evaluate.aggregate import PER_STYLE_COLUMNS as STYLE_TABLE_COLUMNS
+from reslgan.evaluate.controls import CONTROL_COLUMNS, HEADLINE_CONTROL_COLUMNS, MIX
 from reslgan.mocap.skeleton import CANONICAL
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
@@ -112,7 +113,15 @@ COLUMN_UNITS: dict[str, tuple[str, str]] = {
     "heading_err_deg": ("heading off input's", "°"), "posture_share": ("posture / real", "x"),
     "posture_cos": ("posture cos", ""), "posture_top_m": ("top joint", "cm"), "posture_top_real_m": ("real", "cm"),
     "posture_share_min": ("posture / real, least", "x"), "posture_share_max": ("posture / real, most", "x"),
-    "posture_cos_min": ("posture cos, worst", ""),
+    "posture_cos_min": ("posture cos, worst", ""), "control": ("control", ""),
+    "dynamics_share": ("dynamics / real", "x"), "dynamics_cos": ("dynamics cos", ""),
+    "posture_kept": ("posture kept", "x"), "dynamics_kept": ("dynamics kept", "x"),
+    "legs_m": ("legs moved (to hips)", "cm"), "upper_kept": ("upper body kept", "x"), "mix_read": ("mix read", "%"),
+    "posture0_posture": ("--posture-strength 0: posture", "x"),
+    "posture0_dynamics": ("--posture-strength 0: dynamics", "x"),
+    "dynamics0_dynamics": ("--dynamics-strength 0: dynamics", "x"),
+    "dynamics0_posture": ("--dynamics-strength 0: posture", "x"), "upper_legs_m": ("--parts upper: legs", "cm"),
+    "half_posture": ("--strength 0.5: posture", "x"),
 }  # fmt: skip
 
 
@@ -142,6 +151,8 @@ def quantity(value: object, unit: str = "") -> str:
         return f"{significant(v)} ×"
     if unit == "°":
         return f"{significant(v)}°"
+    if not unit and abs(v) < 0.01:  # a cosine near 0: three decimals say it, more digits only noise
+        return f"{v:.3f}"
     return significant(v) + (f" {unit}" if unit else "")
 
 
@@ -238,6 +249,7 @@ class EvaluationSummary:
     per_style: list[dict] = field(default_factory=list)  # ``aggregate.per_style_rows``
     strength: list[dict] = field(default_factory=list)  # ``aggregate.strength_rows`` of each strength
     pace: list[dict] = field(default_factory=list)  # ``aggregate.pace_row`` per style (``--pace style``)
+    controls: list[dict] = field(default_factory=list)  # ``controls.control_rows``: what each style control keeps
 
 
 @dataclass
@@ -358,6 +370,19 @@ def verdict_lines(rows: Mapping[tuple[str, str], Mapping], method: str, groups: 
     return out
 
 
+CONTROL_GOAL_COLUMNS = ("control goal", "target", "value", "met")
+
+
+def control_goal_rows(rows: Mapping[tuple[str, str], Mapping], method: str | None) -> list[dict]:
+    """One row per goal of the style controls (``goals.CONTROL_GOALS``) on the walks and turns: value, met."""
+    if method is None:
+        return []
+    lines = verdict_lines(rows, method, ("walk+turn",), goals_table.load_goals(packaged=goals_table.CONTROL_GOALS))
+    return [{"control goal": line.label, "target": line.goal, "value": line.cells[0][0],
+             "met": {"met": "✓ met", "not met": "✗ not met"}.get(line.cells[0][1], line.cells[0][1])}
+            for line in lines]  # fmt: skip
+
+
 def verdict_sentence(lines: Sequence[VerdictLine], method: str, groups: Sequence[str] = VERDICT_GROUPS) -> str:
     """"reslgan meets 6 of 8 measured goals on walk+turn and 5 of 8 on run; not met: ..." (``verdict_lines``)."""
     parts, missed = [], []
@@ -409,6 +434,12 @@ def summary_markdown(summary: EvaluationSummary) -> str:
     if summary.pace:
         out += ["", "## `--pace style` (walks and turns, stylised, then played at the style's pace)", ""]
         out.append(markdown_table(summary.pace, PACE_COLUMNS))
+    if summary.controls:
+        out += ["", "## Style controls (walks and turns: what each keeps of the full model's change)", ""]
+        out.append(markdown_table(summary.controls, CONTROL_COLUMNS))
+        goals = control_goal_rows(group_rows(summary.rows, summary.headline), verdict_method(summary.methods))
+        if goals:
+            out += ["", markdown_table(goals, CONTROL_GOAL_COLUMNS)]
     out += ["", "## Per method × style (all action groups)", ""]
     out.append(markdown_table([r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
                               PER_STYLE_COLUMNS))  # fmt: skip
@@ -422,7 +453,7 @@ def summary_markdown(summary: EvaluationSummary) -> str:
 
 
 #: Figures the report shows up front (per-style bars, then the content figures, Fig. 8); by file-name prefix.
-_STYLE_FIGURES = ("style_bars", "turn_")
+_STYLE_FIGURES = ("style_bars", "style_posture", "turn_")
 _CONTENT_FIGURES = ("fig8_",)
 
 
@@ -450,6 +481,7 @@ def render_report(
     method = verdict_method(summary.methods)
     rows = group_rows(summary.rows, summary.headline)
     lines = verdict_lines(rows, method) if method is not None and summary.headline else []
+    control_goals = control_goal_rows(rows, method) if summary.controls else []
 
     def image(p: Path, caption: str) -> dict:
         return {"src": data_uri(Path(p)), "caption": caption}
@@ -462,7 +494,8 @@ def render_report(
     other_figs = [image(p, c) for p, c in figures if not starts(p, (*_STYLE_FIGURES, *_CONTENT_FIGURES))]
     env = summary.env
     tables = [
-        table("Headline", summary.headline, [c for c in HEADLINE_COLUMNS if c not in POSTURE_COLUMNS], folded=False,
+        table("Headline", summary.headline,
+              [c for c in HEADLINE_COLUMNS if c not in (*POSTURE_COLUMNS, *HEADLINE_CONTROL_COLUMNS)], folded=False,
               note="Means over target styles and clips, walks and turns apart from runs; skating and jitter of the "
                    "output beside its input's and real clips'. The posture change per style: the next table."),
         table("Per method and action group", [r for r in summary.rows if r["style"] == "all"], OVERVIEW_COLUMNS),
@@ -480,6 +513,13 @@ def render_report(
               note="Walks and turns stylised at their own pace, then time-warped as a whole to the style's "
                    "walking pace: path error after arc-length alignment, and the share of clips whose foot "
                    "touch-downs keep their order."),
+        table("Style controls", summary.controls, CONTROL_COLUMNS,
+              note="Walks and turns into every style with each control, against the full model's output: the "
+                   "change's clip mean (posture) and the rest (dynamics) projected on the full model's (1 = all "
+                   "of it), the legs' move relative to the hips, the upper body's change kept, and the share of "
+                   f"windows of --mix {','.join(f'{s}:0.5' for s in MIX)} the style judge reads as one of them."),
+        table("Style controls: goals", control_goals, CONTROL_GOAL_COLUMNS, folded=False,
+              note="The controls' goals (reslgan/evaluate/control_goals.yaml), walks and turns."),
         table("Per method × style", [r for r in summary.rows if r["style"] != "all" and r["group"] == "all"],
               PER_STYLE_COLUMNS),
         *(table(t.title, t.rows, t.columns, note=t.note) for t in extra_tables),

@@ -39,7 +39,7 @@ from reslgan.common.atomic import write_text
 from reslgan.data import features as feat
 from reslgan.data.clips import Clip
 from reslgan.data.shards import SPLITS, load_index, load_stats, load_windows
-from reslgan.evaluate import aggregate, baselines, figures, metrics, turns
+from reslgan.evaluate import aggregate, baselines, controls, figures, metrics, turns
 from reslgan.evaluate.goals import load_goals
 from reslgan.evaluate.judges import Judges, load_judges, train_judges
 from reslgan.evaluate.measure import Measurer, Output, StyleReference, style_references
@@ -160,11 +160,12 @@ class _Evaluation:
         refs, ref_notes = style_references([self.neutral, *self.styles], windows["train"], judges, self.refine,
                                            self.fps, ecfg, rng)  # fmt: skip
         self.notes += ref_notes
-        measure = Measurer(judges, refs, self.fps, ecfg, postures=self.offsets)
+        measure = Measurer(judges, refs, self.fps, ecfg, postures=self.offsets, spreads=self._spreads(windows["train"]))
 
         rows, timing, fig_outputs, gifs = self._measure_methods(inputs.clips, refs, measure)
         strength_rows = self._strength_curve(inputs.clips, measure, rows)
         pace_rows = self._pace_table(inputs.clips, measure)
+        control_table = self._controls(inputs.clips, judges)
         for style, (split, clips) in real.items():
             if split != inputs.split:
                 self.notes.append(f"real rows of {style!r} use its {split} clips (it has no {inputs.split} clips)")
@@ -172,6 +173,9 @@ class _Evaluation:
 
         summary_rows = aggregate.summarise(rows, measure.fmd(), [*self.methods, "real"], self.styles, self.neutral)
         headline = aggregate.headline_rows(summary_rows, self.methods)
+        for row in headline:
+            if row["method"] == "reslgan" and row["group"] == "walk+turn":
+                row.update(controls.headline_values(control_table))
         export_max = aggregate.largest([r["export_bone_err_max"] for r in rows])
         if not export_max <= 1e-6:
             self.notes.append(f"EXPORT CHECK FAILED: the exported bone-length error is {export_max:.3g} m (> 1e-6 m)")
@@ -185,6 +189,7 @@ class _Evaluation:
         write_text(out_dir / "per_style.csv", csv_text(per_style, aggregate.PER_STYLE_COLUMNS))
         write_text(out_dir / "strength.csv", csv_text(strength_rows, aggregate.STRENGTH_COLUMNS))
         write_text(out_dir / "pace.csv", csv_text(pace_rows, aggregate.PACE_COLUMNS))
+        write_text(out_dir / "controls.csv", csv_text(control_table, controls.CONTROL_COLUMNS))
 
         figure_list = self._figures(inputs.clips, fig_outputs, measure, summary_rows)
         env = {
@@ -199,7 +204,7 @@ class _Evaluation:
             methods=self.methods, fps=self.fps, timing=timing, env=env, export_max=export_max,
             deviation_max=aggregate.largest([r["export_dev_max_m"] for r in rows]), notes=self.notes,
             min_style_accuracy=float(ecfg["min_style_accuracy"]), per_style=per_style, strength=strength_rows,
-            pace=pace_rows,
+            pace=pace_rows, controls=control_table,
         )  # fmt: skip
         write_text(out_dir / "summary.md", summary_markdown(summary))
         configs = [("evaluate (resolved)", ecfg)] + ([("workflow config", self.full_config)]
@@ -258,6 +263,20 @@ class _Evaluation:
             return {}
         offsets = posture.window_posture_offsets(windows[walks], styles[walks], self.neutral, known, "plain")
         return dict(zip(known, offsets, strict=True))
+
+    def _spreads(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        """Each style's real change of the pose channels' spread over a window (their standard deviation, mean over
+        the style's train walks and turns minus the neutral ones'), (63,) m: what ``dynamics_share`` compares with."""
+        windows, columns = train
+        walks = np.asarray([action_group(str(a)) == "walk+turn" for a in columns.get("action", [])], bool)
+        styles = np.asarray(columns.get("style", []), dtype=str)
+        neutral = walks & (styles == self.neutral)
+        if not np.any(neutral):
+            return {}
+        spread = np.asarray(windows, np.float64)[..., : feat.N_POSE].std(axis=1)
+        base = spread[neutral].mean(axis=0)
+        return {s: spread[walks & (styles == s)].mean(axis=0) - base for s in self.styles
+                if np.any(walks & (styles == s))}  # fmt: skip
 
     def _neutral_reference(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> posture.NeutralReference | None:
         """How the train split's neutral windows stand at each speed: what the ``offset`` baseline drops an input's
@@ -398,6 +417,23 @@ class _Evaluation:
             out += aggregate.strength_rows(strength, srows)
         return out
 
+    def _controls(self, clips: list[Clip], judges: Judges) -> list[dict]:
+        """The style controls on the walks and turns (``reslgan.evaluate.controls``), through the CLI's path."""
+        if "reslgan" not in self.trained or not self.ecfg["controls_table"]:
+            return []
+        model, fps = self.trained["reslgan"], self.fps
+        fix_feet, posture_mode = bool(self.ecfg["fix_feet"]), str(self.ecfg["posture"])
+
+        def produce(positions: np.ndarray, style: str, options: StylizeOptions) -> np.ndarray:
+            options = dataclasses.replace(options, fix_feet=fix_feet, posture=posture_mode)
+            return stylize.stylize_clip(model, positions, fps, style, options).final
+
+        walks = [np.asarray(c.positions, np.float64) for c in clips if action_group(c.action) == "walk+turn"]
+        styles = [s for s in self.styles if s in model.styles]
+        self.log(f"style controls on {len(walks)} walks and turns x {len(styles)} styles")
+        judge = judges.style
+        return controls.control_rows(produce, walks, styles, lambda f: judge.predict(judge.clip_windows(f)), fps)
+
     def _pace_table(self, clips: list[Clip], measure: Measurer) -> list[dict]:
         """The full model with ``--pace style`` on the walks and turns, per style: style recognised, and whether the
         warp kept the content (path error after arc-length alignment, touch-down order; ``reslgan.inference.pace``)."""
@@ -490,6 +526,14 @@ class _Evaluation:
             p = figures.style_bars(fig_dir / "style_bars.png", bar_rows, lead, _STYLE_BAR_METRICS, goal_lines,
                                    f"{lead}: style recognised per target style ({where})")  # fmt: skip
             out.insert(0, (p, f"{lead} per target style: SRA and pose-only SRA, the goals dashed"))
+        drawn = {s: (np.mean(measure.posture_changes[(lead, s)], axis=0), measure.postures[s]) for s in self.styles
+                 if (lead, s) in measure.posture_changes and s in measure.postures}  # fmt: skip
+        if drawn:
+            base = np.mean(list(measure.input_poses.values()), axis=0)
+            p = figures.posture_poses(fig_dir / "style_posture.png", base, drawn,
+                                      f"{lead} {__version__}: mean pose, walks and turns")  # fmt: skip
+            out.insert(1, (p, f"the posture of each style: the inputs' mean pose (grey), plus {lead}'s mean change "
+                              "(red) and plus the real style's mean change from neutral (black, dashed)"))
         overall = [r for r in summary_rows if r["style"] == "all" and r["group"] == "all"]
         ablation = [m for m in self.methods if m not in BASELINE_METHODS]
         if len(ablation) >= 2:

@@ -46,8 +46,8 @@ from reslgan.train.models import (
 )
 
 LOG_FIELDS = (
-    "epoch", "d_loss", "d_adv", "gp", "w_dist", "g_loss", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS, "lr_g",
-    "lr_d",
+    "epoch", "d_loss", "d_adv", "gp", "w_dist", "g_loss", "g_adv", "refine", *losses.RECONSTRUCTION_TERMS, "posture",
+    "lr_g", "lr_d",
 )  # fmt: skip
 #: gan.input_posture_jitter leaves out clips whose own posture sits farther than this per joint (mean, metres)
 #: from the other clips' at the same speed (the shared data: one CMU take at 24 cm; the next 6.3 cm, most 1.5)
@@ -189,6 +189,10 @@ class GanTrainer:
         else:
             with torch.no_grad():
                 terms.update(self.recon(fake, b.neutral, b.contacts))
+        scale = self.recon.std[:N_POSE]  # normalised pose -> metres (the mean cancels in a change)
+        with torch.set_grad_enabled(self.weights.get("posture", 0.0) != 0.0):
+            terms["posture"] = losses.posture_loss(judged[..., :N_POSE] * scale, given[..., :N_POSE] * scale,
+                                                   gen.posture_prior[b.style] * scale)  # fmt: skip
         g_loss = losses.weighted_sum(terms, self.weights)
         check_finite("generator", g_loss, terms)
         self.opt_g.zero_grad(set_to_none=True)

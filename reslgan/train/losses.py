@@ -141,6 +141,19 @@ class ReconstructionLoss(torch.nn.Module):
         }
 
 
+def posture_loss(output_m: torch.Tensor, given_m: torch.Tensor, target_m: torch.Tensor) -> torch.Tensor:
+    """Squared error (m^2, mean over windows and channels) of each window's mean pose change (B, C), output minus
+    input, against its target style's posture offset ``target_m`` (B, C).
+
+    Why: the prior starts G at the style's posture, but nothing kept it there; the adversarial signal alone let a
+    slight posture win over the real one (old's posture change on the val walks was 0.23 of the real old walkers',
+    in a direction only 0.24 aligned with it). The term pins the lasting part of the change, the clip mean, and
+    leaves its time-varying part to D.
+    """
+    change = (output_m - given_m).mean(dim=1)
+    return ((change - target_m) ** 2).mean()
+
+
 def weighted_sum(terms: dict[str, torch.Tensor], weights: dict[str, float]) -> torch.Tensor:
     """Sum of ``weights[k] * terms[k]`` over the terms with a non-zero weight (zero weights skip NaN-free)."""
     total = None

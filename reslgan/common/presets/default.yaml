@@ -61,6 +61,7 @@ gan:
     change_acceleration: 1.0
     foot_contact: 10.0
     foot_height: 100.0
+    posture: 0.0          # each window's mean pose change pulled to its style's posture prior (m^2)
   neutral_style: neutral
   min_windows_per_style: 8
   exclude_styles: !spec {default: [], items: {type: string}}  # styles left out of G's and D's training (the few-shot measurement)

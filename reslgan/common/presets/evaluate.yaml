@@ -21,6 +21,7 @@ gram_content_weight: 1.0
 gram_style_weight: 1.0
 strengths: !spec {default: [0.0, 0.5, 1.0, 1.5], items: {type: number, minimum: 0, maximum: 2}}  # the strength curve: the full model at each --strength (strength.csv)
 pace_table: true         # also stylise the walks and turns with --pace style (pace.csv)
+controls_table: true     # also measure the style controls on the walks and turns (controls.csv: posture / dynamics split, parts, strength, mix)
 gram_max_clips: 5        # the Gram baseline (the slow one) runs on the first N input clips only (walks first)
 judge_seeds: !spec {default: [0, 1, 2], items: {type: integer}, minItems: 1}  # each judge is an ensemble of one classifier per seed (mean probabilities), the same whatever the models' seed
 classifier_epochs: 15    # the judges (style, pose-only style, action): at most this many epochs ...
