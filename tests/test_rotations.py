@@ -98,6 +98,18 @@ def test_slerp_midpoint_and_short_way():
     np.testing.assert_allclose(R.quat_to_euler(q, "XYZ"), [[20.0, 0, 0]], atol=1e-12)
 
 
+def test_quat_log_and_mean_match_scipy():
+    rng = np.random.default_rng(3)
+    q = Rotation.random(50, random_state=4).as_quat()
+    q[::2] *= -1  # either sign is the same rotation
+    assert np.allclose(R.quat_log(q), Rotation.from_quat(q).as_rotvec(), atol=1e-9)
+    assert np.allclose(R.quat_log(np.tile(R.IDENTITY, (3, 1))), 0.0)
+    near = Rotation.from_rotvec(np.array([0.1, -0.2, 0.05]) + rng.normal(0, 0.02, (40, 3))).as_quat()
+    near[::3] *= -1
+    mean = Rotation.from_quat(near).mean().as_quat()
+    assert abs(abs(np.dot(R.quat_mean(near), mean)) - 1) < 1e-6  # within 0.2 degree of scipy's mean
+
+
 @pytest.mark.parametrize("axis", ["X", "Y", "Z"])
 def test_rotate_about_matches_scipy(axis):
     angle = np.random.default_rng(7).uniform(-np.pi, np.pi, 100)

@@ -2,4 +2,4 @@
 Imports no other part of reslgan.
 """
 
-__version__ = "0.3.0"  # the release (pyproject.toml's and CHANGELOG.md's newest entry; tests check they agree)
+__version__ = "0.4.0"  # the release (pyproject.toml's and CHANGELOG.md's newest entry; tests check they agree)

@@ -3,8 +3,9 @@
 Each control (``--posture-strength 0``, ``--dynamics-strength 0``, ``--parts upper``, ``--strength 0.5``,
 ``--mix``) stylizes the same inputs into every style through the CLI's path (``stylize.stylize_clip`` with a
 ``StylizeOptions``), and its output's change from the input is compared with the full model's, split the way the
-controls split it: the clip mean of the pose change (posture) and the rest (dynamics), in facing-frame local joint
-positions. ``posture_kept`` / ``dynamics_kept`` project the control's part on the full model's (1.0: all of it);
+controls split it (``inference.shape``): each joint's mean rotation change (posture) and the rest (dynamics), as
+rotation vectors of the exported motion, after the foot fix. ``posture_kept`` / ``dynamics_kept`` project the
+control's part on the full model's (1.0: all of it);
 ``legs_m`` is how far the legs move relative to the hips (mean over frames and leg joints), ``upper_kept`` the
 upper body's whole change projected on the full model's; ``mix_read`` the share of a mix's windows the style
 judge reads as one of the mixed styles.
@@ -18,7 +19,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from reslgan.data import features as feat
+from reslgan.inference import shape
 from reslgan.inference.options import REGIONS, StylizeOptions
+from reslgan.mocap.kinematics import inverse_kinematics
 from reslgan.mocap.skeleton import CANONICAL_NAMES
 
 #: The controls measured, by the flags a user gives; ``full`` is the model itself, what each is compared with.
@@ -46,13 +49,6 @@ _LEGS = [CANONICAL_NAMES.index(j) for j in REGIONS["legs"] if j != "Hips"]
 _UPPER = [CANONICAL_NAMES.index(j) for j in REGIONS["upper"]]
 
 
-def pose_change(before: np.ndarray, after: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(posture (63,), dynamics (T, 63)) of the pose change ``after - before`` (features (T, 66) each)."""
-    change = np.asarray(after, np.float64)[:, : feat.N_POSE] - np.asarray(before, np.float64)[:, : feat.N_POSE]
-    mean = change.mean(axis=0)
-    return mean, change - mean
-
-
 def kept(part: np.ndarray, full: np.ndarray) -> float:
     """``part`` projected on ``full`` (1.0: all of it; NaN when ``full`` is zero)."""
     full = np.asarray(full, np.float64).ravel()
@@ -61,11 +57,10 @@ def kept(part: np.ndarray, full: np.ndarray) -> float:
 
 
 def legs_move_m(before: np.ndarray, after: np.ndarray) -> float:
-    """Mean over frames and leg joints of how far a leg joint moved relative to the hips (m)."""
-    b = np.asarray(before, np.float64)[:, : feat.N_POSE].reshape(len(before), -1, 3)
-    a = np.asarray(after, np.float64)[:, : feat.N_POSE].reshape(len(after), -1, 3)
-    rel_b, rel_a = b[:, _LEGS] - b[:, :1], a[:, _LEGS] - a[:, :1]
-    return float(np.linalg.norm(rel_a - rel_b, axis=-1).mean())
+    """Mean over frames and leg joints of how far a leg joint moved relative to the hips (m), positions (T, 21, 3)
+    in the world (the facing frame turns with the shoulders, and would move legs that did not move)."""
+    b, a = np.asarray(before, np.float64), np.asarray(after, np.float64)
+    return float(np.linalg.norm((a[:, _LEGS] - a[:, :1]) - (b[:, _LEGS] - b[:, :1]), axis=-1).mean())
 
 
 def control_rows(
@@ -78,24 +73,26 @@ def control_rows(
     the style judge's reading of each window of a clip (for the mix)."""
     rows = []
     encoded = [feat.encode(p, fps) for p in inputs]
-    full: dict[tuple[int, str], np.ndarray] = {}
+    solved = [inverse_kinematics(np.asarray(p, np.float64))[0] for p in inputs]
+    full: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = {}
     for control, flags in CONTROLS.items():
         options = StylizeOptions(**flags)
         post, dyn, legs, upper = [], [], [], []
         for i, (positions, before) in enumerate(zip(inputs, encoded, strict=True)):
             for style in styles:
-                after = feat.encode(produce(positions, style, options), fps)
+                out = produce(positions, style, options)
+                after = feat.encode(out, fps)
                 if len(after) != len(before):
                     continue
+                parts = shape.change_vectors(solved[i], inverse_kinematics(out)[0])
                 if control == "full":
-                    full[(i, style)] = after
-                ref_post, ref_dyn = pose_change(before, full[(i, style)])
-                p, d = pose_change(before, after)
-                post.append(kept(p, ref_post))
-                dyn.append(kept(d, ref_dyn))
-                legs.append(legs_move_m(before, after))
+                    full[(i, style)] = after, parts
+                ref_after, ref_parts = full[(i, style)]
+                post.append(kept(parts[0], ref_parts[0]))
+                dyn.append(kept(parts[1], ref_parts[1]))
+                legs.append(legs_move_m(positions, out))
                 whole = (after - before)[:, : feat.N_POSE].reshape(len(after), -1, 3)[:, _UPPER]
-                ref = (full[(i, style)] - before)[:, : feat.N_POSE].reshape(len(after), -1, 3)[:, _UPPER]
+                ref = (ref_after - before)[:, : feat.N_POSE].reshape(len(after), -1, 3)[:, _UPPER]
                 upper.append(kept(whole, ref))
         rows.append({"control": control, "n": len(post), "posture_kept": _mean(post), "dynamics_kept": _mean(dyn),
                      "legs_m": _mean(legs), "upper_kept": _mean(upper), "mix_read": math.nan})  # fmt: skip

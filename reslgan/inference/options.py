@@ -113,9 +113,8 @@ class StylizeOptions:
         return self.strength if self.dynamics_strength is None else self.dynamics_strength
 
     def joint_weights(self) -> np.ndarray:
-        """(63,) weights of the pose channels (3 per canonical joint): ``parts``, else all 1."""
-        w = np.ones(len(CANONICAL_NAMES)) if self.parts is None else np.array(part_weights(self.parts))
-        return np.repeat(w, 3)
+        """(21,) weights of the canonical joints: ``parts``, else all 1."""
+        return np.ones(len(CANONICAL_NAMES)) if self.parts is None else np.array(part_weights(self.parts))
 
 
 DEFAULT = StylizeOptions()

@@ -37,8 +37,9 @@ import numpy as np
 from reslgan.data import features as feat
 from reslgan.data.filters import blend_weights
 from reslgan.data.windows import window_starts
-from reslgan.inference import output
+from reslgan.inference import output, shape
 from reslgan.inference.engine import TrainedModel
+from reslgan.inference.options import StylizeOptions
 from reslgan.mocap.kinematics import forward_kinematics, inverse_kinematics
 from reslgan.mocap.skeleton import CANONICAL
 
@@ -116,9 +117,16 @@ class CrowdStreamer:
     """
 
     def __init__(self, model: TrainedModel, styles: list[str], *, refine_window: int = 16,
-                 refine_hop: int | None = None, strength: float = 1.0):  # fmt: skip
+                 refine_hop: int | None = None, strength: float = 1.0, posture_strength: float | None = None,
+                 dynamics_strength: float | None = None, parts: str | None = None):  # fmt: skip
         self.model = model
-        self.strength = output.check_strength(strength)
+        self.options = StylizeOptions(strength=strength, posture_strength=posture_strength,
+                                      dynamics_strength=dynamics_strength, parts=parts)  # fmt: skip
+        # shaped: G's whole change, then each frame split on the rotations against the running posture estimate
+        self.strength = 1.0 if self.options.shaped else self.options.strength
+        self._weights = self.options.joint_weights()
+        self._held = np.zeros((len(styles), feat.N_JOINTS, 4))  # sums of the rotation changes so far (aligned)
+        self._held_root = np.zeros((len(styles), 3))  # and of the root's change
         self.ids = model.style_codes(styles)
         self.n_chars = len(self.ids)
         self.fps = float(model.fps)
@@ -257,8 +265,29 @@ class CrowdStreamer:
         quats, root = inverse_kinematics(world.reshape(-1, feat.N_JOINTS, 3))
         quats = quats.reshape(len(t), self.n_chars, feat.N_JOINTS, 4)
         root = root.reshape(len(t), self.n_chars, 3)
+        if self.options.shaped:
+            quats, root = self._shaped(t, quats, root)
         self._emitted = ready.stop
         return [[StreamFrame(int(i), quats[k, c], root[k, c]) for k, i in enumerate(t)] for c in range(self.n_chars)]
+
+    def _shaped(self, t: np.ndarray, quats: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Frames ``t``' rotations (len(t), N, 21, 4) and roots (len(t), N, 3) shaped as offline shapes a clip
+        (``inference.shape``), the posture being the running mean of the change over the frames so far (a
+        stream cannot know its clip's mean): frame by frame, in order."""
+        q_in, root_in = inverse_kinematics(self._positions[t].reshape(-1, feat.N_JOINTS, 3))
+        q_in = q_in.reshape(quats.shape)
+        root_in = root_in.reshape(root.shape)
+        out_q, out_root = np.empty_like(quats), np.empty_like(root)
+        for k, frame in enumerate(t):
+            r = shape.rotation_change(q_in[k], quats[k])
+            self._held += np.where(r[..., 3:] < 0, -r, r)
+            self._held_root += root[k] - root_in[k]
+            held = self._held / np.linalg.norm(self._held, axis=-1, keepdims=True)
+            q, rt = shape.shaped_motion(q_in[k], root_in[k], quats[k], root[k], self.options.posture_share,
+                                        self.options.dynamics_share, self._weights, held,
+                                        self._held_root / (frame + 1))  # fmt: skip
+            out_q[k], out_root[k] = q, rt
+        return out_q, out_root
 
     def _forget(self) -> None:
         """Drop the frames no stage reads again: every read is at or after the first frame still to emit, less
@@ -321,9 +350,11 @@ class Streamer:
     """One character's stream (a ``CrowdStreamer`` of one): ``push(frame)`` with a (21, 3) frame."""
 
     def __init__(self, model: TrainedModel, style: str, *, refine_window: int = 16, refine_hop: int | None = None,
-                 strength: float = 1.0):  # fmt: skip
+                 strength: float = 1.0, posture_strength: float | None = None,
+                 dynamics_strength: float | None = None, parts: str | None = None):  # fmt: skip
         self.crowd = CrowdStreamer(model, [style], refine_window=refine_window, refine_hop=refine_hop,
-                                   strength=strength)  # fmt: skip
+                                   strength=strength, posture_strength=posture_strength,
+                                   dynamics_strength=dynamics_strength, parts=parts)  # fmt: skip
         self.window, self.hop, self.latency = self.crowd.window, self.crowd.hop, self.crowd.latency
 
     @property

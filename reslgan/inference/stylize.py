@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from reslgan.inference import shape
 from reslgan.inference.bundled import resolve_model
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.options import DEFAULT, StylizeOptions
@@ -230,18 +231,19 @@ def stylize_clips(
     feats = [features.encode(p, fps) for p in inputs]
     offsets = [performer_posture(f, model.reference, options.posture) for f in feats]
     shifted = [_shift_pose(f, o, -1.0) for f, o in zip(feats, offsets, strict=True)]
-    if options.shaped:  # posture, dynamics and body parts each get their share of the change
+    if options.shaped:  # posture, dynamics and body parts each get their share of the change, on the rotations
         weights = options.joint_weights()
-        outs = [_shaped(f, out, options.posture_share, options.dynamics_share, weights)
-                for f, out in zip(shifted, model.stylize_many(shifted, list(styles), 1.0), strict=True)]  # fmt: skip
-        kept = options.posture_share * weights  # how much of the dropped posture stays dropped, per channel
+        fulls = model.stylize_many(shifted, list(styles), 1.0)
+        raws = [_shaped(p, features.decode(out, fps, features.root_start(p, fps)), options, weights)
+                for p, out in zip(inputs, fulls, strict=True)]  # fmt: skip
+        kept = options.posture_share * np.repeat(weights, 3)  # how much of the dropped posture stays dropped
     else:
         outs = model.stylize_many(shifted, list(styles), strength)
+        if strength != 1.0:  # the network's change was scaled from the shifted input: scale the shift alike
+            outs = [_shift_pose(out, None if o is None else (1.0 - strength) * o, 1.0)
+                    for out, o in zip(outs, offsets, strict=True)]  # fmt: skip
+        raws = [features.decode(out, fps, features.root_start(p, fps)) for p, out in zip(inputs, outs, strict=True)]
         kept = np.full(features.N_POSE, strength)
-    if not np.all(kept == 1.0):  # the network's change was scaled from the shifted input: scale the shift alike
-        outs = [_shift_pose(out, None if o is None else (1.0 - kept) * o, 1.0)
-                for out, o in zip(outs, offsets, strict=True)]  # fmt: skip
-    raws = [features.decode(out, fps, features.root_start(p, fps)) for p, out in zip(inputs, outs, strict=True)]
     # G runs at the performer's own pace; its output and the input are played at the style's pace after it
     clips = [warp(p, factor) for p, factor in zip(inputs, factors, strict=True)]
     raws = [warp(r, factor) for r, factor in zip(raws, factors, strict=True)]
@@ -252,18 +254,16 @@ def stylize_clips(
     return done
 
 
-def _shaped(start: np.ndarray, out: np.ndarray, posture: float, dynamics: float, weights: np.ndarray) -> np.ndarray:
-    """``start`` (T, 66) plus the change ``out - start`` with its pose part split: the clip mean (posture) times
-    ``posture``, the rest (dynamics) times ``dynamics``, each pose channel times ``weights`` (63,); the root
-    channels' change times ``dynamics``. Why the clip mean: a style's posture is the change that lasts the
-    whole clip (a stoop), its dynamics how the change moves (a sway, a swing)."""
-    change = np.asarray(out, np.float64) - start
-    pose = change[:, : weights.shape[0]]
-    mean = pose.mean(axis=0, keepdims=True)
-    shaped = np.array(change)
-    shaped[:, : weights.shape[0]] = (posture * mean + dynamics * (pose - mean)) * weights
-    shaped[:, weights.shape[0] :] *= dynamics
-    return start + shaped
+def _shaped(positions: np.ndarray, full: np.ndarray, options: StylizeOptions, weights: np.ndarray) -> np.ndarray:
+    """Positions (T, 21, 3) on the canonical bones: the input ``positions`` plus the model's full change ``full``
+    (decoded positions) split by ``options`` into posture and dynamics, joint by joint (``inference.shape``)."""
+    from reslgan.mocap.kinematics import inverse_kinematics
+
+    q_in, root_in = inverse_kinematics(positions)
+    q_out, root_out = inverse_kinematics(full)
+    q, root = shape.shaped_motion(q_in, root_in, q_out, root_out, options.posture_share, options.dynamics_share,
+                                  weights)  # fmt: skip
+    return _fk(q, root)
 
 
 def _shift_pose(features: np.ndarray, offset: np.ndarray | None, scale: float) -> np.ndarray:

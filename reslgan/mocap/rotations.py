@@ -179,6 +179,22 @@ def slerp(q0: np.ndarray, q1: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
+def quat_log(quats: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) of unit quaternions (..., 4): axis times angle (radians), shortest arc."""
+    q = np.where(quats[..., 3:] < 0, -quats, quats)
+    s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., 3:])
+    return q[..., :3] * np.where(s < _EPS, 2.0, angle / np.maximum(s, _EPS))
+
+
+def quat_mean(quats: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The mean rotation of unit quaternions along ``axis``: each turned into the hemisphere of w >= 0, summed
+    and normalised (the chordal mean; within a few degrees of each other, as a joint's changes over a clip are,
+    it is the geodesic one to far under a degree)."""
+    q = np.where(quats[..., 3:] < 0, -quats, quats).sum(axis=axis)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
 def rotate_about(vectors: np.ndarray, angle: np.ndarray, axis: str) -> np.ndarray:
     """Rotate (..., 3) vectors about the coordinate axis ``axis`` ("X", "Y" or "Z") by ``angle`` radians.
 

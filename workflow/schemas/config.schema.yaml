@@ -48,6 +48,7 @@ properties:
       - no_feet
       - no_smooth
       - no_prior
+      - no_posture_term
       - no_ema
     minItems: 1
   seeds:
@@ -297,8 +298,8 @@ properties:
             minimum: 0
           posture_from:
             enum:
-            - all
             - walks
+            - all
           ema_decay:
             type: number
             minimum: 0
@@ -346,6 +347,8 @@ properties:
               foot_contact:
                 type: number
               foot_height:
+                type: number
+              posture:
                 type: number
           neutral_style:
             type: string
@@ -457,6 +460,8 @@ properties:
           minimum: 0
           maximum: 2
       pace_table:
+        type: boolean
+      controls_table:
         type: boolean
       gram_max_clips:
         type: integer

@@ -44,7 +44,7 @@ gan:
   pairing: !choice [speed, random]
   pairing_k: 16
   input_posture_jitter: !spec {default: 0.0, minimum: 0}  # G's training inputs shifted by a random neutral clip's posture offset x this (0: off; docs/results.md)
-  posture_from: !choice [all, walks]  # windows the posture prior is measured on: all, or walks and turns only (no val gain: docs/results.md)
+  posture_from: !choice [walks, all]  # windows the posture prior is measured on: walks and turns only, or all (docs/training_config.md)
   ema_decay: !spec {default: 0.995, minimum: 0, exclusiveMaximum: 1}  # the saved G is this average of its weights over steps (0: the last step's weights)
   select_every: !spec {default: 200, minimum: 0}  # keep G's average every this many steps; the model file gets the one the judges rate best (0: the last step)
   select_from: !spec {default: 0.4, minimum: 0, maximum: 1}  # candidates from this share of the run on (the last step is always one)
@@ -56,12 +56,12 @@ gan:
     refine: 0.0           # R is not part of the default model (variant with_refine: the paper's R, in delta mode)
     root_velocity: 5.0
     trajectory: 0.5
-    bone_length: 1000.0
+    bone_length: 300000.0  # with the posture term: G's joints stay on the bones the IK puts back (docs/training_config.md)
     joint_velocity: 0.25
     change_acceleration: 1.0
     foot_contact: 10.0
     foot_height: 100.0
-    posture: 0.0          # each window's mean pose change pulled to its style's posture prior (m^2)
+    posture: 3000000.0    # each window's mean pose change pulled to its style's posture prior (m^2)
   neutral_style: neutral
   min_windows_per_style: 8
   exclude_styles: !spec {default: [], items: {type: string}}  # styles left out of G's and D's training (the few-shot measurement)

@@ -15,7 +15,8 @@ with_refine:
 baseline:
   generator: {keep_root: false, posture_prior: none}
   discriminator: {inputs: all}
-  gan: {pairing: random, adversarial_on: raw, ema_decay: 0.0, weights: {refine: 5.0, foot_contact: 0.0, foot_height: 0.0}}
+  gan: {pairing: random, adversarial_on: raw, ema_decay: 0.0, posture_from: all,
+        weights: {refine: 5.0, foot_contact: 0.0, foot_height: 0.0, posture: 0.0, bone_length: 1000.0}}
   inference: {refine_mode: full, smooth_sigma_frames: 0.0}
 # one content switch off at a time
 no_keep_root:
@@ -32,5 +33,9 @@ no_smooth:
 # the posture-style switches, one at a time
 no_prior:
   generator: {posture_prior: none}
+  gan: {weights: {posture: 0.0}}  # with no prior the posture term would pull the change to none
+# 0.3.0's default: the prior measured on all windows, no posture term, the bone term 300 x weaker
+no_posture_term:
+  gan: {posture_from: all, weights: {posture: 0.0, bone_length: 1000.0}}
 no_ema:
   gan: {ema_decay: 0.0}
