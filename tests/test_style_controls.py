@@ -35,8 +35,8 @@ def walk(shared_mocap: Path):
 def control_table(walk) -> dict[str, dict]:
     model, positions = walk
 
-    def produce(p: np.ndarray, style: str, options: StylizeOptions) -> np.ndarray:
-        return stylize.stylize_clip(model, p, FPS, style, options).final
+    def produce(p: np.ndarray, style: str, options: StylizeOptions) -> stylize.StylizedClip:
+        return stylize.stylize_clip(model, p, FPS, style, options)
 
     rows = controls.control_rows(produce, [positions], ["old"], lambda f: np.array([]), FPS)
     for r in rows:

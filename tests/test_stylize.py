@@ -527,9 +527,9 @@ def test_posture_drop_takes_the_performers_own_posture_off_before_the_network(sh
     def pose_change(strength: float, posture: str) -> np.ndarray:
         options = StylizeOptions(fix_feet=False, strength=strength, posture=posture)
         clip = stylize.stylize_clip(same, positions, FPS, "same", options)
-        if posture == "drop":
-            np.testing.assert_allclose(clip.dropped_posture, lean, atol=1e-9)
-            assert offset_size(clip.dropped_posture) == pytest.approx(0.03 * 12 / 21)
+        if posture == "drop":  # as much of it as was dropped
+            np.testing.assert_allclose(clip.dropped_posture, strength * lean, atol=1e-9)
+            assert offset_size(clip.dropped_posture) == pytest.approx(strength * 0.03 * 12 / 21)
         else:
             assert clip.dropped_posture is None
         return features.encode(clip.raw, FPS)[:, : features.N_POSE] - feats[:, : features.N_POSE]

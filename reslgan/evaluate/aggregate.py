@@ -189,7 +189,7 @@ def per_style_rows(summary_rows: Sequence[Mapping], methods: Sequence[str]) -> l
 
 
 STRENGTH_COLUMNS = ("strength", "group", "n", "SRA", "SRA_pose", "CRA", "jitter_ratio", "skating_ratio",
-                    "skating_input", "traj_end_err_m")  # fmt: skip
+                    "skating_input", "traj_end_err_m", "posture_share")  # fmt: skip
 
 
 def strength_rows(strength: float, rows: Sequence[Mapping]) -> list[dict]:

@@ -4,8 +4,10 @@ Each control (``--posture-strength 0``, ``--dynamics-strength 0``, ``--parts upp
 ``--mix``) stylizes the same inputs into every style through the CLI's path (``stylize.stylize_clip`` with a
 ``StylizeOptions``), and its output's change from the input is compared with the full model's, split the way the
 controls split it (``inference.shape``): each joint's mean rotation change (posture) and the rest (dynamics), as
-rotation vectors of the exported motion, after the foot fix. ``posture_kept`` / ``dynamics_kept`` project the
-control's part on the full model's (1.0: all of it);
+rotation vectors of the motion the control made, before the foot fix. ``posture_kept`` / ``dynamics_kept``
+project the control's part on the full model's (1.0: all of it); ``fixed_dynamics_kept`` is the same share of the
+exported motion, after the foot fix, whose re-solve of the legs to keep planted feet is motion of its own (the
+promise comes first);
 ``legs_m`` is how far the legs move relative to the hips (mean over frames and leg joints), ``upper_kept`` the
 upper body's whole change projected on the full model's; ``mix_read`` the share of a mix's windows the style
 judge reads as one of the mixed styles.
@@ -21,6 +23,7 @@ import numpy as np
 from reslgan.data import features as feat
 from reslgan.inference import shape
 from reslgan.inference.options import REGIONS, StylizeOptions
+from reslgan.inference.stylize import StylizedClip
 from reslgan.mocap.kinematics import inverse_kinematics
 from reslgan.mocap.skeleton import CANONICAL_NAMES
 
@@ -34,7 +37,8 @@ CONTROLS: dict[str, dict] = {
 }
 #: The mix measured (when the model knows both styles) and the styles a judge may read it as.
 MIX = ("old", "tired")
-CONTROL_COLUMNS = ("control", "n", "posture_kept", "dynamics_kept", "legs_m", "upper_kept", "mix_read")
+CONTROL_COLUMNS = ("control", "n", "posture_kept", "dynamics_kept", "fixed_dynamics_kept", "legs_m", "upper_kept",
+                   "mix_read")  # fmt: skip
 #: The headline columns of the controls' goals (goals.yaml): control -> {headline column: this table's column}.
 HEADLINE_OF = {
     "posture 0": {"posture0_posture": "posture_kept", "posture0_dynamics": "dynamics_kept"},
@@ -64,12 +68,12 @@ def legs_move_m(before: np.ndarray, after: np.ndarray) -> float:
 
 
 def control_rows(
-    produce: Callable[[np.ndarray, str, StylizeOptions], np.ndarray], inputs: Sequence[np.ndarray],
+    produce: Callable[[np.ndarray, str, StylizeOptions], StylizedClip], inputs: Sequence[np.ndarray],
     styles: Sequence[str], read_windows: Callable[[np.ndarray], np.ndarray], fps: float,
 ) -> list[dict]:  # fmt: skip
     """One row per control (``CONTROL_COLUMNS``) over ``inputs`` (canonical positions (T, 21, 3)) x ``styles``.
 
-    ``produce(positions, style, options)``: the exported positions of one stylization; ``read_windows(features)``:
+    ``produce(positions, style, options)``: one stylization as the CLI makes it; ``read_windows(features)``:
     the style judge's reading of each window of a clip (for the mix)."""
     rows = []
     encoded = [feat.encode(p, fps) for p in inputs]
@@ -77,31 +81,35 @@ def control_rows(
     full: dict[tuple[int, str], tuple[np.ndarray, np.ndarray]] = {}
     for control, flags in CONTROLS.items():
         options = StylizeOptions(**flags)
-        post, dyn, legs, upper = [], [], [], []
+        post, dyn, fixed, legs, upper = [], [], [], [], []
         for i, (positions, before) in enumerate(zip(inputs, encoded, strict=True)):
             for style in styles:
-                out = produce(positions, style, options)
+                clip = produce(positions, style, options)
+                out = clip.final
                 after = feat.encode(out, fps)
                 if len(after) != len(before):
                     continue
-                parts = shape.change_vectors(solved[i], inverse_kinematics(out)[0])
+                parts = shape.change_vectors(solved[i], inverse_kinematics(clip.projected)[0])
+                exported = shape.change_vectors(solved[i], clip.quats)[1]
                 if control == "full":
-                    full[(i, style)] = after, parts
-                ref_after, ref_parts = full[(i, style)]
+                    full[(i, style)] = after, parts, exported
+                ref_after, ref_parts, ref_exported = full[(i, style)]
                 post.append(kept(parts[0], ref_parts[0]))
                 dyn.append(kept(parts[1], ref_parts[1]))
+                fixed.append(kept(exported, ref_exported))
                 legs.append(legs_move_m(positions, out))
                 whole = (after - before)[:, : feat.N_POSE].reshape(len(after), -1, 3)[:, _UPPER]
                 ref = (ref_after - before)[:, : feat.N_POSE].reshape(len(after), -1, 3)[:, _UPPER]
                 upper.append(kept(whole, ref))
         rows.append({"control": control, "n": len(post), "posture_kept": _mean(post), "dynamics_kept": _mean(dyn),
-                     "legs_m": _mean(legs), "upper_kept": _mean(upper), "mix_read": math.nan})  # fmt: skip
+                     "fixed_dynamics_kept": _mean(fixed), "legs_m": _mean(legs), "upper_kept": _mean(upper),
+                     "mix_read": math.nan})  # fmt: skip
     if all(s in styles for s in MIX):
         mix = ",".join(f"{s}:{1.0 / len(MIX):g}" for s in MIX)
-        reads = [read_windows(feat.encode(produce(p, mix, StylizeOptions()), fps)) for p in inputs]
+        reads = [read_windows(feat.encode(produce(p, mix, StylizeOptions()).final, fps)) for p in inputs]
         reads = np.concatenate([np.asarray(r).astype(str) for r in reads]) if reads else np.array([], str)
         rows.append({"control": "mix", "n": len(inputs), "posture_kept": math.nan, "dynamics_kept": math.nan,
-                     "legs_m": math.nan, "upper_kept": math.nan,
+                     "fixed_dynamics_kept": math.nan, "legs_m": math.nan, "upper_kept": math.nan,
                      "mix_read": float(np.isin(reads, MIX).mean()) if reads.size else math.nan})  # fmt: skip
     return rows
 

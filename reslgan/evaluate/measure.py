@@ -21,6 +21,7 @@ from reslgan.evaluate.actions import ACTION_CLASSES, TURNABLE_ACTIONS, window_ac
 from reslgan.evaluate.baselines import GramStyle
 from reslgan.evaluate.judges import Judges
 from reslgan.inference.pace import action_group
+from reslgan.inference.stylize import StylizedClip
 
 
 def action_column(action: str, what: str) -> str:
@@ -50,6 +51,12 @@ class Output:
     final: np.ndarray
     before_fix: np.ndarray
     raw: np.ndarray
+    dropped: np.ndarray | None = None  # (63,) the input performer's posture the output was made without (m)
+
+    @classmethod
+    def of(cls, result: StylizedClip) -> Output:
+        """The stages of an exported stylization (``stylize.StylizedClip``)."""
+        return cls(result.final, result.projected, result.raw, result.dropped_posture)
 
 
 @dataclass
@@ -187,7 +194,11 @@ class Measurer:
             row[name.replace("pred_", "") + "_correct"] = float(row[name] == correct)
         row.update(self._actions(clip, features))
         if content and style in self.postures:
-            before = np.asarray(clip.features, np.float64)[:, : feat.N_POSE].mean(axis=0)  # the data stage's encode
+            # from the posture the style was put on: the input's (the data stage's encode) less its performer's own,
+            # which --posture drop takes off first (a CMU performer's 5-6 cm per joint are no part of any style)
+            before = np.asarray(clip.features, np.float64)[:, : feat.N_POSE].mean(axis=0)
+            if out.dropped is not None:
+                before = before - out.dropped
             change = features[:, : feat.N_POSE].mean(axis=0) - before
             row.update(posture_figures(change, self.postures[style]))
             if style in self.spreads:

@@ -116,6 +116,7 @@ COLUMN_UNITS: dict[str, tuple[str, str]] = {
     "posture_cos_min": ("posture cos, worst", ""), "control": ("control", ""),
     "dynamics_share": ("dynamics / real", "x"), "dynamics_cos": ("dynamics cos", ""),
     "posture_kept": ("posture kept", "x"), "dynamics_kept": ("dynamics kept", "x"),
+    "fixed_dynamics_kept": ("dynamics kept, after the foot fix", "x"),
     "legs_m": ("legs moved (to hips)", "cm"), "upper_kept": ("upper body kept", "x"), "mix_read": ("mix read", "%"),
     "posture0_posture": ("--posture-strength 0: posture", "x"),
     "posture0_dynamics": ("--posture-strength 0: dynamics", "x"),
@@ -514,9 +515,11 @@ def render_report(
                    "walking pace: path error after arc-length alignment, and the share of clips whose foot "
                    "touch-downs keep their order."),
         table("Style controls", summary.controls, CONTROL_COLUMNS,
-              note="Walks and turns into every style with each control, against the full model's output: the "
-                   "change's clip mean (posture) and the rest (dynamics) projected on the full model's (1 = all "
-                   "of it), the legs' move relative to the hips, the upper body's change kept, and the share of "
+              note="Walks and turns into every style with each control, against the full model's output: each "
+                   "joint's mean rotation change (posture) and the rest (dynamics) projected on the full model's "
+                   "(1 = all of it), before the foot fix and after it (its re-solve of the legs, which keeps the "
+                   "planted feet, moves of its own), the legs' move relative to the hips, the upper body's change "
+                   "kept, and the share of "
                    f"windows of --mix {','.join(f'{s}:0.5' for s in MIX)} the style judge reads as one of them."),
         table("Style controls: goals", control_goals, CONTROL_GOAL_COLUMNS, folded=False,
               note="The controls' goals (reslgan/evaluate/control_goals.yaml), walks and turns."),

@@ -360,7 +360,7 @@ class _Evaluation:
             t0 = time.perf_counter()
             result = produce(method, clip, style, k)
             seconds = time.perf_counter() - t0
-            out = Output(result.final, result.projected, result.raw)
+            out = Output.of(result)
             row = measure(method, style, clip, out)
             row.update(ms=seconds * 1e3, fps=clip.n_frames / seconds if seconds > 0 else float("nan"))
             rows.append(row)
@@ -413,7 +413,7 @@ class _Evaluation:
                                  disable=not self.progress, mininterval=1.0):  # fmt: skip
                     for style in (s for s in self.styles if s in model.styles):
                         result = self._produce("reslgan", clip, style, 0, strength)
-                        srows.append(measure(name, style, clip, Output(result.final, result.projected, result.raw)))
+                        srows.append(measure(name, style, clip, Output.of(result)))
             out += aggregate.strength_rows(strength, srows)
         return out
 
@@ -424,9 +424,9 @@ class _Evaluation:
         model, fps = self.trained["reslgan"], self.fps
         fix_feet, posture_mode = bool(self.ecfg["fix_feet"]), str(self.ecfg["posture"])
 
-        def produce(positions: np.ndarray, style: str, options: StylizeOptions) -> np.ndarray:
+        def produce(positions: np.ndarray, style: str, options: StylizeOptions) -> StylizedClip:
             options = dataclasses.replace(options, fix_feet=fix_feet, posture=posture_mode)
-            return stylize.stylize_clip(model, positions, fps, style, options).final
+            return stylize.stylize_clip(model, positions, fps, style, options)
 
         walks = [np.asarray(c.positions, np.float64) for c in clips if action_group(c.action) == "walk+turn"]
         styles = [s for s in self.styles if s in model.styles]
@@ -451,7 +451,7 @@ class _Evaluation:
                 warped = dataclasses.replace(clip, name=f"{clip.name}@pace-{style}", positions=result.input,
                                              features=feat.encode(result.input, fps),
                                              contacts=feat.foot_contacts(result.input, fps))  # fmt: skip
-                row = measure("reslgan@pace", style, warped, Output(result.final, result.projected, result.raw))
+                row = measure("reslgan@pace", style, warped, Output.of(result))
                 row["path_err_m"] = pace.arc_length_path_error(clip.positions, result.final)
                 row["order_kept"] = float(pace.order_kept(input_contacts[clip.name],
                                                           feat.foot_contacts(result.final, fps), factor, fps))

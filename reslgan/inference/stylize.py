@@ -98,7 +98,7 @@ class StylizedClip:
     root: np.ndarray  # (T, 3) root positions of the final motion
     contacts: np.ndarray | None = None  # (T, 4) foot contacts of the input, when the feet were fixed
     before_fix: np.ndarray | None = None  # raw on the canonical skeleton before the foot fix (when fixed)
-    dropped_posture: np.ndarray | None = None  # (63,) the input performer's posture taken off before G (or None)
+    dropped_posture: np.ndarray | None = None  # (63,) the input performer's posture taken off (as much as was taken)
     pace_factor: float = 1.0  # the clip was played at this speed (``--pace``): input and output are warped alike
     _final: np.ndarray | None = field(default=None, repr=False)
 
@@ -195,7 +195,7 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
         raise ValueError("the model produced NaN or infinite values; the model file may be broken")
     quats, root = inverse_kinematics(raw)
     if not fix_feet:
-        return StylizedClip(positions, raw, quats, root)
+        return StylizedClip(positions, raw, quats, root, dropped_posture=dropped)
     projected = _fk(quats, root)
     contacts = features.foot_contacts(positions, fps)
     reference = np.array(positions, dtype=np.float64)
@@ -203,7 +203,7 @@ def finish_clip(positions: np.ndarray, raw: np.ndarray, fps: float, *, fix_feet:
         reference[..., 1] -= np.asarray(dropped, dtype=np.float64).reshape(-1, 3)[:, 1]
     fixed = footfix.fix_foot_contacts(projected, contacts, fps, reference=reference)
     quats = refit_chain(quats, root, fixed, footfix.LEG_JOINTS)
-    return StylizedClip(positions, raw, quats, root, contacts, projected)
+    return StylizedClip(positions, raw, quats, root, contacts, projected, dropped_posture=dropped)
 
 
 def stylize_clips(
@@ -249,8 +249,8 @@ def stylize_clips(
     raws = [warp(r, factor) for r, factor in zip(raws, factors, strict=True)]
     done = [finish_clip(p, r, fps, fix_feet=fix_feet, dropped=None if o is None else kept * o)
             for p, r, o in zip(clips, raws, offsets, strict=True)]  # fmt: skip
-    for clip, o, factor in zip(done, offsets, factors, strict=True):
-        clip.dropped_posture, clip.pace_factor = o, factor
+    for clip, factor in zip(done, factors, strict=True):
+        clip.pace_factor = factor
     return done
 
 
