@@ -328,7 +328,7 @@ def test_config_presets_and_validation(monkeypatch) -> None:
     assert paper["gan"]["decay_start_epoch"] == 200
     default = resolve_config(None)
     assert default["preset"] == "default" and default["gan"]["adversarial"] == "wgan-gp"
-    assert resolve_config({"gan": {"weights": {"refine": 0.5}}})["gan"]["weights"]["bone_length"] == 1000.0
+    assert resolve_config({"gan": {"weights": {"refine": 0.5}}})["gan"]["weights"]["bone_length"] == 300000.0
     with pytest.raises(ValueError, match=r"gan\.weigths"):
         resolve_config({"gan": {"weigths": {}}})
     with pytest.raises(ValueError, match="unknown training preset"):
