@@ -253,30 +253,32 @@ class _Evaluation:
         self.notes.append(f"judges loaded from {self.judges_dir} (seeds {judges.seeds})")
         return judges
 
-    def _mean_offsets(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
-        """The ``offset`` baseline's per-style pose offsets (63,) in metres: plain means over train walks and turns."""
+    @staticmethod
+    def _walks(train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+        """The train split's walk and turn windows (N, W, 66) and their styles (N,): what a style's real posture
+        and dynamics are read from."""
         windows, columns = train
         walks = np.asarray([action_group(str(a)) == "walk+turn" for a in columns.get("action", [])], bool)
-        styles = np.asarray(columns.get("style", []), dtype=str)
-        known = [s for s in self.styles if np.any(walks & (styles == s))]
-        if not np.any(walks & (styles == self.neutral)) or not known:
+        return np.asarray(windows)[walks], np.asarray(columns.get("style", []), dtype=str)[walks]
+
+    def _mean_offsets(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        """The ``offset`` baseline's per-style pose offsets (63,) in metres: plain means over train walks and turns."""
+        windows, styles = self._walks(train)
+        known = [s for s in self.styles if np.any(styles == s)]
+        if not np.any(styles == self.neutral) or not known:
             return {}
-        offsets = posture.window_posture_offsets(windows[walks], styles[walks], self.neutral, known, "plain")
+        offsets = posture.window_posture_offsets(windows, styles, self.neutral, known, "plain")
         return dict(zip(known, offsets, strict=True))
 
     def _spreads(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
         """Each style's real change of the pose channels' spread over a window (their standard deviation, mean over
         the style's train walks and turns minus the neutral ones'), (63,) m: what ``dynamics_share`` compares with."""
-        windows, columns = train
-        walks = np.asarray([action_group(str(a)) == "walk+turn" for a in columns.get("action", [])], bool)
-        styles = np.asarray(columns.get("style", []), dtype=str)
-        neutral = walks & (styles == self.neutral)
-        if not np.any(neutral):
+        windows, styles = self._walks(train)
+        if not np.any(styles == self.neutral):
             return {}
         spread = np.asarray(windows, np.float64)[..., : feat.N_POSE].std(axis=1)
-        base = spread[neutral].mean(axis=0)
-        return {s: spread[walks & (styles == s)].mean(axis=0) - base for s in self.styles
-                if np.any(walks & (styles == s))}  # fmt: skip
+        base = spread[styles == self.neutral].mean(axis=0)
+        return {s: spread[styles == s].mean(axis=0) - base for s in self.styles if np.any(styles == s)}
 
     def _neutral_reference(self, train: tuple[np.ndarray, Mapping[str, np.ndarray]]) -> posture.NeutralReference | None:
         """How the train split's neutral windows stand at each speed: what the ``offset`` baseline drops an input's
