@@ -346,8 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="how much of the style's change to apply: 0 = the input exactly, 1 = the model (default), "
                         "up to 2; lower trades style for content (velocities, feet, smoothness)")
     p.add_argument("--posture-strength", type=float, default=None, metavar="P",
-                   help="how much of the style's posture (the change's mean over the clip: a stoop, a lean) to "
-                        "apply, 0 to 2 (default: --strength)")
+                   help="how much of the style's posture (each joint's mean rotation change over the clip: a "
+                        "stoop, a lean) to apply, 0 to 2 (default: --strength)")
     p.add_argument("--dynamics-strength", type=float, default=None, metavar="D",
                    help="how much of the rest of the change (how it moves: a sway, a swing) to apply, 0 to 2 "
                         "(default: --strength)")
