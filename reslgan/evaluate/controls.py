@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from reslgan.data import features as feat
+from reslgan.evaluate import metrics
 from reslgan.inference import shape
 from reslgan.inference.options import REGIONS, StylizeOptions
 from reslgan.inference.stylize import StylizedClip
@@ -55,9 +56,7 @@ _UPPER = [CANONICAL_NAMES.index(j) for j in REGIONS["upper"]]
 
 def kept(part: np.ndarray, full: np.ndarray) -> float:
     """``part`` projected on ``full`` (1.0: all of it; NaN when ``full`` is zero)."""
-    full = np.asarray(full, np.float64).ravel()
-    norm = float(full @ full)
-    return float(np.asarray(part, np.float64).ravel() @ full) / norm if norm > 1e-12 else math.nan
+    return metrics.share_and_cosine(part, full)[0]
 
 
 def legs_move_m(before: np.ndarray, after: np.ndarray) -> float:

@@ -105,16 +105,14 @@ def posture_figures(change: np.ndarray, real: np.ndarray) -> dict[str, float]:
     ``posture_share``: the change projected on the real one (1.0: all of it); ``posture_cos``: their direction;
     ``posture_top_m`` / ``posture_top_real_m``: the move (m) of the joint the real style moves most, output and
     real."""
-    real = np.asarray(real, np.float64)
-    change = np.asarray(change, np.float64)
-    norm = float(real @ real)
-    if norm <= 0:
+    share, cos = metrics.share_and_cosine(change, real)
+    if not np.isfinite(share):
         return {}
-    top = int(np.argmax(np.linalg.norm(real.reshape(-1, 3), axis=1)))
-    return {"posture_share": float(change @ real) / norm,
-            "posture_cos": float(change @ real) / max(np.sqrt(norm * float(change @ change)), 1e-12),
-            "posture_top_m": float(np.linalg.norm(change.reshape(-1, 3)[top])),
-            "posture_top_real_m": float(np.linalg.norm(real.reshape(-1, 3)[top]))}  # fmt: skip
+    real = np.asarray(real, np.float64).reshape(-1, 3)
+    top = int(np.argmax(np.linalg.norm(real, axis=1)))
+    return {"posture_share": share, "posture_cos": cos,
+            "posture_top_m": float(np.linalg.norm(np.asarray(change, np.float64).reshape(-1, 3)[top])),
+            "posture_top_real_m": float(np.linalg.norm(real[top]))}  # fmt: skip
 
 
 def dynamics_figures(spread_change: np.ndarray, real: np.ndarray) -> dict[str, float]:
@@ -123,13 +121,8 @@ def dynamics_figures(spread_change: np.ndarray, real: np.ndarray) -> dict[str, f
     minus the neutral ones, per window) ``real`` (63,), m. ``dynamics_share``: projected (1.0: all of it);
     ``dynamics_cos``: their direction. Why the spread: the dynamics of a style is how much each joint moves about
     its mean pose (a wider arm swing, a stiffer trunk), which a mean change cannot show."""
-    real = np.asarray(real, np.float64)
-    change = np.asarray(spread_change, np.float64)
-    norm = float(real @ real)
-    if norm <= 0:
-        return {}
-    return {"dynamics_share": float(change @ real) / norm,
-            "dynamics_cos": float(change @ real) / max(np.sqrt(norm * float(change @ change)), 1e-12)}  # fmt: skip
+    share, cos = metrics.share_and_cosine(spread_change, real)
+    return {"dynamics_share": share, "dynamics_cos": cos} if np.isfinite(share) else {}
 
 
 def _subsample(n: int, k: int, rng: np.random.Generator) -> np.ndarray:

@@ -212,6 +212,18 @@ def spectral_distance(spectrum: np.ndarray, reference: np.ndarray) -> float:
     return float(np.abs(spectrum - reference).mean())
 
 
+def share_and_cosine(part: np.ndarray, full: np.ndarray) -> tuple[float, float]:
+    """``part`` projected on ``full`` (1.0: all of it) and the cosine of the two, flattened; NaN when ``full`` is
+    zero: how much of a change (a style's posture, a control's part) an output carries, and in which direction."""
+    full = np.asarray(full, np.float64).ravel()
+    part = np.asarray(part, np.float64).ravel()
+    norm = float(full @ full)
+    if norm <= 1e-12:
+        return np.nan, np.nan
+    dot = float(part @ full)
+    return dot / norm, dot / max(np.sqrt(norm * float(part @ part)), 1e-12)
+
+
 def frechet_distance(a: np.ndarray, b: np.ndarray, eps: float = 1e-6) -> float:
     """Fréchet distance between Gaussians fitted to two feature sets (N, D) and (M, D) (the FID formula).
 

@@ -26,11 +26,13 @@ def rotation_change(q_in: np.ndarray, q_out: np.ndarray) -> np.ndarray:
     return quat_multiply(quat_inverse(q_in), q_out)
 
 
-def change_parts(q_in: np.ndarray, q_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The change's (posture (J, 4), dynamics (T, J, 4)) of local rotations (T, J, 4) (module docstring)."""
+def change_parts(q_in: np.ndarray, q_out: np.ndarray, held: np.ndarray | None = None,
+                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The change's (posture (J, 4), dynamics (T, J, 4)) of local rotations (T, J, 4) (module docstring);
+    ``held`` (J, 4): the posture to split against instead of the clip's mean (then one frame (J, 4) works too)."""
     r = rotation_change(q_in, q_out)
-    m = quat_mean(r, axis=0)
-    return m, quat_multiply(quat_inverse(m)[None], r)
+    m = quat_mean(r.reshape(-1, *r.shape[-2:]), axis=0) if held is None else np.asarray(held, np.float64)
+    return m, quat_multiply(quat_inverse(m), r)
 
 
 def change_vectors(q_in: np.ndarray, q_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -48,9 +50,7 @@ def shaped_motion(
     path is the input's) by the root joint's weight the same way. ``held`` (J, 4) / ``held_root`` (3,): the
     posture to split against (a stream's running estimate; default the clip's own mean); one frame ((J, 4),
     (3,)) works too."""
-    r = rotation_change(q_in, q_out)
-    m = quat_mean(r.reshape(-1, *r.shape[-2:]), axis=0) if held is None else np.asarray(held, np.float64)
-    d = quat_multiply(quat_inverse(m), r)
+    m, d = change_parts(q_in, q_out, held)
     w = np.asarray(weights, np.float64)
     lift = slerp(np.broadcast_to(IDENTITY, m.shape), m, posture * w)
     moving = slerp(np.broadcast_to(IDENTITY, d.shape), d, np.broadcast_to(dynamics * w, d.shape[:-1]))

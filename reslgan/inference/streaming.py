@@ -41,6 +41,7 @@ from reslgan.inference import output, shape
 from reslgan.inference.engine import TrainedModel
 from reslgan.inference.options import StylizeOptions
 from reslgan.mocap.kinematics import forward_kinematics, inverse_kinematics
+from reslgan.mocap.rotations import positive_w
 from reslgan.mocap.skeleton import CANONICAL
 
 if TYPE_CHECKING:
@@ -280,7 +281,7 @@ class CrowdStreamer:
         out_q, out_root = np.empty_like(quats), np.empty_like(root)
         for k, frame in enumerate(t):
             r = shape.rotation_change(q_in[k], quats[k])
-            self._held += np.where(r[..., 3:] < 0, -r, r)
+            self._held += positive_w(r)
             self._held_root += root[k] - root_in[k]
             held = self._held / np.linalg.norm(self._held, axis=-1, keepdims=True)
             q, rt = shape.shaped_motion(q_in[k], root_in[k], quats[k], root[k], self.options.posture_share,

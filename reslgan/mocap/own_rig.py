@@ -37,7 +37,14 @@ import numpy as np
 from reslgan.mocap.kinematics import canonical_fk, forward_kinematics, interpolate, inverse_kinematics
 from reslgan.mocap.motion import Motion
 from reslgan.mocap.retarget import END, Retargeted, RetargetError, SourceRig
-from reslgan.mocap.rotations import matrix_to_quat, quat_inverse, quat_multiply, quat_to_euler, quat_to_matrix
+from reslgan.mocap.rotations import (
+    matrix_to_quat,
+    positive_w,
+    quat_inverse,
+    quat_multiply,
+    quat_to_euler,
+    quat_to_matrix,
+)
 from reslgan.mocap.skeleton import CANONICAL, CANONICAL_NAMES
 
 _HIP_JOINTS = (CANONICAL.index("LeftUpLeg"), CANONICAL.index("RightUpLeg"))
@@ -158,7 +165,7 @@ def _transfer(target: Retargeted, src_quats: np.ndarray, src_trans: np.ndarray, 
     roles = rig_roles(rig.motion, rig.joint_map)
     to_rig = matrix_to_quat(rig.up.T)[None, None]  # canonical world -> the rig's (Y up -> the rig's up axis)
     change = quat_multiply(quat_multiply(to_rig, change), quat_inverse(to_rig))
-    change = change * np.where(change[..., 3:] < 0, -1.0, 1.0)
+    change = positive_w(change)
     skeleton = rig.motion.skeleton
     src_global = forward_kinematics(skeleton, src_quats, src_trans)[1]  # rotations: the root's offset is no matter
     new_global = np.empty_like(src_global)

@@ -95,8 +95,7 @@ def matrix_to_quat(mats: np.ndarray) -> np.ndarray:
     best = np.argmax(k.reshape(-1, 16)[:, ::5], axis=-1)  # the diagonal: 4x^2, 4y^2, 4z^2, 4w^2 (times 4)
     q = k[np.arange(len(k)), best]
     q /= np.sqrt(np.add.reduce(q * q, axis=-1))[:, None]
-    q = np.where(q[:, 3:] < 0, -q, q)
-    return q.reshape(*shape, 4)
+    return positive_w(q).reshape(*shape, 4)
 
 
 def _shepperd() -> tuple[np.ndarray, np.ndarray]:
@@ -179,9 +178,15 @@ def slerp(q0: np.ndarray, q1: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
+def positive_w(quats: np.ndarray) -> np.ndarray:
+    """The same rotations (..., 4), each written with w >= 0 (q and -q are one rotation): the hemisphere sums,
+    means and logarithms of rotations need."""
+    return np.where(quats[..., 3:] < 0, -quats, quats)
+
+
 def quat_log(quats: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) of unit quaternions (..., 4): axis times angle (radians), shortest arc."""
-    q = np.where(quats[..., 3:] < 0, -quats, quats)
+    q = positive_w(quats)
     s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, q[..., 3:])
     return q[..., :3] * np.where(s < _EPS, 2.0, angle / np.maximum(s, _EPS))
@@ -191,7 +196,7 @@ def quat_mean(quats: np.ndarray, axis: int = 0) -> np.ndarray:
     """The mean rotation of unit quaternions along ``axis``: each turned into the hemisphere of w >= 0, summed
     and normalised (the chordal mean; within a few degrees of each other, as a joint's changes over a clip are,
     it is the geodesic one to far under a degree)."""
-    q = np.where(quats[..., 3:] < 0, -quats, quats).sum(axis=axis)
+    q = positive_w(quats).sum(axis=axis)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
